@@ -1,1 +1,100 @@
-//! acinonyx-io
+//! Readers for the inputs of the acinonyx FTE engine: 2D detections (DeepLabCut CSV/HDF5 and a long CSV),
+//! AcinoSet scene calibrations, trial metadata and whole trial folders.
+//!
+//! The crate returns plain data (`f64` arrays, names, frame numbers) and depends on no other acinonyx crate;
+//! conversion into camera models and skeletons happens downstream. Every reader validates its input and reports
+//! problems as an [`IoError`] naming the file and the line, column, JSON field or HDF5 object concerned. No
+//! reader panics on malformed input, and no NaN leaves the crate: missing detections are `None`.
+//!
+//! # Accepted formats
+//!
+//! **DeepLabCut CSV** ([`read_dlc_csv`]): header rows `scorer,…` / `bodyparts,…` / `coords,…` (multi-animal
+//! files add `individuals,…` after `scorer`), then one row per video frame: `<frame>,x,y,likelihood,…`.
+//! Columns are mapped by body-part name, in any order; each body part needs `x` and `y`, `likelihood` is
+//! optional. Empty or `NaN` cells mean "not detected"; x and y must be both present or both missing. The
+//! frame column must be an integer. Multi-animal files are accepted when they hold one animal individual
+//! (plus the `single` unique body parts); several individuals are an error.
+//!
+//! **DeepLabCut HDF5** ([`read_dlc_h5`]): pandas/PyTables `to_hdf(key="df_with_missing", format="table")`:
+//! group `/df_with_missing` (or the file's only group) with `pandas_type = frame_table`, dataset `table` of
+//! compound rows `(index: i64, values_block_0: f64[n])`; the column labels
+//! `(scorer, [individual,] bodypart, coord)` come from the group attribute `non_index_axes`, a protocol-0
+//! pickle (any protocol). The pandas "fixed" format (`pandas_type = frame`: `axis1` index, `block0_values`,
+//! MultiIndex `block0_items_level<i>` / `block0_items_label<i>`) is read too. NaN means "not detected";
+//! a file shorter than its superblock's end-of-file address is reported as truncated.
+//!
+//! **Long points CSV** ([`read_points_csv`]): header `frame,marker,x,y[,likelihood]` (any column order; other
+//! columns ignored), one row per (frame, marker). Empty or `NaN` x, y = no point; without a likelihood
+//! column every likelihood is `None` (unknown confidence). Frames or markers absent from the file are `None`.
+//!
+//! [`read_detections`] dispatches on extension and content. All readers return [`Detections2d`] with frames
+//! sorted ascending and unique (a repeated frame is an error); [`Detections2d::select_markers`] picks a
+//! skeleton's markers by name.
+//!
+//! **AcinoSet scene JSON** ([`read_scene`]): `camera_resolution [w, h]` and `cameras[i] = {k 3×3, d 4×1
+//! (fisheye k1..k4; flat or 5 coefficients also accepted), r 3×3 world→camera rotation, t 3×1 (m)}`;
+//! `timestamp` / `created_timestamp` are ignored. Shapes, finiteness, positive focal lengths and
+//! orthonormality of `r` (det +1, within [`ROTATION_TOL`]) are checked. [`find_scene`] implements AcinoSet's
+//! lookup of `extrinsic_calib/<n>_cam_scene*.json` in the trial folder and its parents.
+//!
+//! **Trial folder** ([`load_trial`]): optional `metadata.json` ([`TrialMetadata`]), 2D files in `dlc/` (one per
+//! camera; `.h5` preferred over a `.csv` of the same stem unless [`TrialOptions::prefer`] says otherwise) or
+//! `points2d/cam<k>.csv`, and the scene. `cam<k>` is scene camera `k − 1`.
+mod csv_formats;
+mod detections;
+mod error;
+mod h5;
+mod scene;
+mod trial;
+
+pub use csv_formats::{read_dlc_csv, read_points_csv};
+pub use detections::{Detections2d, MarkerTrack, Point2};
+pub use error::{IoError, Result};
+pub use h5::read_dlc_h5;
+pub use scene::{find_scene, read_scene, Scene, SceneCamera, ROTATION_TOL};
+pub use trial::{
+    cut_trial, frame_range, load_trial, read_metadata, DlcPreference, Trial, TrialMetadata,
+    TrialOptions,
+};
+
+use std::io::Read;
+use std::path::Path;
+
+/// HDF5 file signature.
+const HDF5_MAGIC: &[u8; 8] = b"\x89HDF\r\n\x1a\n";
+
+/// Reads a 2D detections file of any supported format: `.h5`/`.hdf5` → [`read_dlc_h5`]; `.csv` → [`read_dlc_csv`]
+/// if the first cell is `scorer`, else [`read_points_csv`]; other extensions are sniffed by content.
+pub fn read_detections(path: impl AsRef<Path>) -> Result<Detections2d> {
+    let path = path.as_ref();
+    let mut head = Vec::with_capacity(64);
+    std::fs::File::open(path)
+        .and_then(|f| f.take(64).read_to_end(&mut head))
+        .map_err(|e| IoError::io(path, e))?;
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    if matches!(ext.as_str(), "h5" | "hdf5" | "hdf") || head.starts_with(HDF5_MAGIC) {
+        return read_dlc_h5(path);
+    }
+    let text = String::from_utf8_lossy(&head);
+    let first = text
+        .trim_start_matches('\u{feff}')
+        .split([',', '\n', '\r'])
+        .next()
+        .unwrap_or("")
+        .trim()
+        .trim_matches('"')
+        .to_ascii_lowercase();
+    if first == "scorer" {
+        read_dlc_csv(path)
+    } else if ext == "csv" || first == "frame" {
+        read_points_csv(path)
+    } else {
+        Err(IoError::trial(
+            path,
+            "unknown detections format: expected a DeepLabCut .h5/.csv or a `frame,marker,x,y` CSV",
+        ))
+    }
+}

@@ -1,1 +1,785 @@
-//! acinonyx-solver
+//! # acinonyx-solver
+//!
+//! A sparse, bound-constrained Levenberg–Marquardt solver for robust nonlinear least squares, with the
+//! vocabulary of Ceres:
+//!
+//! * **parameter blocks** — contiguous groups of unknowns (here: one frame's generalised coordinates),
+//!   each with optional lower/upper bounds per entry;
+//! * **residual blocks** — a [`CostFunction`] (residuals and their Jacobians with respect to the blocks
+//!   it reads), an optional [`LossFunction`], and a `term` label used to report the cost per term;
+//! * the objective `F(x) = Σ_blocks Σ_i ρ(r_i²)`, with `ρ(s) = s` when a block has no loss. The loss is
+//!   applied to each scalar residual (AcinoSet applies its redescending loss per pixel coordinate).
+//!
+//! Each iteration assembles the Gauss–Newton normal equations `H δ = −g` (robust losses enter through
+//! their curvature weight — iteratively reweighted least squares with the exact gradient) into a sparse
+//! matrix whose pattern follows from which parameter blocks share a residual block. The pattern, and
+//! therefore faer's symbolic Cholesky factorisation, is computed once and reused; only the numeric
+//! factorisation runs per iteration. Bounds are handled inside the step by an active set (variables at a
+//! bound whose gradient points outwards are held) plus projection of the trial point onto the box; the
+//! step is accepted on the true objective (trust-region ratio), so the robust weights never make the
+//! solver accept an increase. Assembly is sequential and ordered, so results are bit-identical run to run.
+
+use faer::linalg::solvers::Solve;
+use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
+use faer::{MatMut, Side};
+use std::collections::BTreeSet;
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Residuals and Jacobians of one residual block.
+pub trait CostFunction: Send + Sync {
+    /// Number of scalar residuals.
+    fn num_residuals(&self) -> usize;
+    /// Evaluate residuals, and if `jacobians` is given, `jacobians[b]` = ∂r/∂(block b), row-major
+    /// (`num_residuals × block size`). Return false if the point is outside the function's domain.
+    fn evaluate(&self, params: &[&[f64]], residuals: &mut [f64], jacobians: Option<&mut [Vec<f64>]>) -> bool;
+    /// The cost to report for this block instead of `Σ ρ(r²)`, when the least-squares form is a surrogate
+    /// (e.g. the max-mixture form of a Gaussian-mixture negative log-likelihood). None: use `Σ ρ(r²)`.
+    fn reported_cost(&self, _params: &[&[f64]]) -> Option<f64> {
+        None
+    }
+}
+
+/// Value of a loss at `s = r²`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LossValue {
+    /// ρ(s).
+    pub rho: f64,
+    /// ρ′(s), exact (used for the gradient).
+    pub d_rho: f64,
+    /// A non-negative curvature weight for the Gauss–Newton model (ρ′(s) where that is positive and
+    /// well-behaved).
+    pub weight: f64,
+}
+
+/// A robust loss applied to each scalar residual.
+pub trait LossFunction: Send + Sync {
+    /// Loss at `s = r²`.
+    fn evaluate(&self, s: f64) -> LossValue;
+}
+
+/// AcinoSet's redescending loss (fte-reference.md §4.3) in units of the residual: a sigmoid blend of a
+/// quadratic (to ≈a), a linear part (to ≈b), a taper, and the constant plateau `ab − a²/2 + a(c−b)/2`.
+/// Its quirks are kept on purpose so objectives compare with the reference: ρ(0) ≈ −0.2141 and a cusp at 0.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RedescendingLoss {
+    /// End of the quadratic part.
+    pub a: f64,
+    /// End of the linear part.
+    pub b: f64,
+    /// Start of the plateau.
+    pub c: f64,
+}
+
+impl Default for RedescendingLoss {
+    fn default() -> Self {
+        RedescendingLoss { a: 3.0, b: 10.0, c: 20.0 }
+    }
+}
+
+fn sigmoid(x: f64) -> f64 {
+    1.0 / (1.0 + (-x).exp())
+}
+
+impl RedescendingLoss {
+    /// ρ(e) and dρ/de for e = |r| ≥ 0.
+    pub fn rho_e(&self, e: f64) -> (f64, f64) {
+        let (a, b, c) = (self.a, self.b, self.c);
+        let (sa, sb, sc) = (sigmoid(e - a), sigmoid(e - b), sigmoid(e - c));
+        let (dsa, dsb, dsc) = (sa * (1.0 - sa), sb * (1.0 - sb), sc * (1.0 - sc));
+        let quad = e * e / 2.0;
+        let lin = a * e - a * a / 2.0;
+        let u = (c - e) / (c - b);
+        let taper = a * b - a * a / 2.0 + 0.5 * a * (c - b) * (1.0 - u * u);
+        let plateau = a * b - a * a / 2.0 + 0.5 * a * (c - b);
+        let rho = (1.0 - sa) * quad + (sa - sb) * lin + (sb - sc) * taper + sc * plateau;
+        let d_taper = a * u; // d/de of ½a(c−b)(1 − u²) with du/de = −1/(c−b)
+        let d = -dsa * quad + (1.0 - sa) * e + (dsa - dsb) * lin + (sa - sb) * a + (dsb - dsc) * taper
+            + (sb - sc) * d_taper
+            + dsc * plateau;
+        (rho, d)
+    }
+    /// ρ(0): the constant every residual contributes at least (≈ −0.2141 for the default constants).
+    pub fn rho_zero(&self) -> f64 {
+        self.rho_e(0.0).0
+    }
+}
+
+impl LossFunction for RedescendingLoss {
+    fn evaluate(&self, s: f64) -> LossValue {
+        let e = s.max(0.0).sqrt();
+        let (rho, de) = self.rho_e(e);
+        // ρ(s) = ρ_e(√s): ρ′(s) = ρ_e′(e)/(2e). Near 0 the cusp makes this unbounded; the gradient uses
+        // ρ_e′(e)·sign(r) (bounded), the curvature weight uses the value at e = 0.5 for smaller e.
+        let d_rho = if e > 1e-12 { de / (2.0 * e) } else { 0.0 };
+        let ew = e.max(0.5);
+        let weight = (self.rho_e(ew).1 / (2.0 * ew)).max(0.0);
+        LossValue { rho, d_rho, weight }
+    }
+}
+
+/// Plain least squares with a Cauchy loss `ρ(s) = k² ln(1 + s/k²)` (Ceres' CauchyLoss scaled to ρ(s) ≈ s).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CauchyLoss {
+    /// Scale k (residual units).
+    pub scale: f64,
+}
+
+impl LossFunction for CauchyLoss {
+    fn evaluate(&self, s: f64) -> LossValue {
+        let k2 = self.scale * self.scale;
+        let d = 1.0 / (1.0 + s / k2);
+        LossValue { rho: k2 * (1.0 + s / k2).ln(), d_rho: d, weight: d }
+    }
+}
+
+/// One parameter block.
+#[derive(Clone, Debug)]
+pub struct ParameterBlock {
+    /// Offset into the parameter vector.
+    pub offset: usize,
+    /// Number of entries.
+    pub size: usize,
+}
+
+struct ResidualBlock {
+    cost: Box<dyn CostFunction>,
+    loss: Option<Arc<dyn LossFunction>>,
+    blocks: Vec<usize>,
+    term: usize,
+}
+
+/// A robust nonlinear least-squares problem.
+pub struct Problem {
+    x: Vec<f64>,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    blocks: Vec<ParameterBlock>,
+    residuals: Vec<ResidualBlock>,
+    terms: Vec<String>,
+}
+
+impl Default for Problem {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// Options of [`Problem::solve`].
+#[derive(Clone, Debug)]
+pub struct SolverOptions {
+    /// Maximum number of iterations (accepted or rejected steps).
+    pub max_iterations: usize,
+    /// Stop when an accepted step reduces the objective by less than `function_tolerance · |F|`.
+    pub function_tolerance: f64,
+    /// Stop when the projected gradient's max-norm is below this.
+    pub gradient_tolerance: f64,
+    /// Stop when ‖δ‖ < `parameter_tolerance · (‖x‖ + parameter_tolerance)`.
+    pub parameter_tolerance: f64,
+    /// Initial damping λ (relative to the diagonal of H).
+    pub initial_damping: f64,
+}
+
+impl Default for SolverOptions {
+    fn default() -> Self {
+        SolverOptions {
+            max_iterations: 200,
+            function_tolerance: 1e-9,
+            gradient_tolerance: 1e-8,
+            parameter_tolerance: 1e-10,
+            initial_damping: 1e-4,
+        }
+    }
+}
+
+/// Why the solver stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Termination {
+    /// Relative decrease below `function_tolerance`.
+    FunctionTolerance,
+    /// Projected gradient below `gradient_tolerance`.
+    GradientTolerance,
+    /// Step below `parameter_tolerance`.
+    ParameterTolerance,
+    /// `max_iterations` reached.
+    MaxIterations,
+    /// Damping grew without finding a decrease (at a local minimum to numerical precision).
+    NoProgress,
+    /// The starting point is outside a cost function's domain.
+    InvalidStart,
+}
+
+/// One iteration of the log.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct IterationInfo {
+    /// Iteration index.
+    pub iteration: usize,
+    /// Objective after the iteration.
+    pub cost: f64,
+    /// Damping used.
+    pub damping: f64,
+    /// Whether the step was accepted.
+    pub accepted: bool,
+    /// Number of variables held at a bound.
+    pub active_bounds: usize,
+}
+
+/// What the solver did.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Summary {
+    /// Objective at the start.
+    pub initial_cost: f64,
+    /// Objective at the end.
+    pub final_cost: f64,
+    /// Reported cost per term at the end (term label, cost).
+    pub term_costs: Vec<(String, f64)>,
+    /// Iterations taken.
+    pub iterations: usize,
+    /// Accepted steps.
+    pub accepted_steps: usize,
+    /// Why it stopped.
+    pub termination: Termination,
+    /// Wall time of `solve` (s).
+    pub seconds: f64,
+    /// Number of unknowns.
+    pub num_parameters: usize,
+    /// Number of scalar residuals.
+    pub num_residuals: usize,
+    /// Non-zeros of the upper triangle of the normal matrix.
+    pub normal_nonzeros: usize,
+    /// Per-iteration log.
+    pub log: Vec<IterationInfo>,
+}
+
+impl Problem {
+    /// An empty problem.
+    pub fn new() -> Self {
+        Problem { x: vec![], lower: vec![], upper: vec![], blocks: vec![], residuals: vec![], terms: vec![] }
+    }
+
+    /// Add a parameter block with initial values; returns its index.
+    pub fn add_parameter_block(&mut self, init: &[f64]) -> usize {
+        let offset = self.x.len();
+        self.x.extend_from_slice(init);
+        self.lower.extend(std::iter::repeat_n(f64::NEG_INFINITY, init.len()));
+        self.upper.extend(std::iter::repeat_n(f64::INFINITY, init.len()));
+        self.blocks.push(ParameterBlock { offset, size: init.len() });
+        self.blocks.len() - 1
+    }
+
+    /// Set bounds of a parameter block (±∞ for free entries). Initial values are projected into them.
+    pub fn set_bounds(&mut self, block: usize, lower: &[f64], upper: &[f64]) {
+        let b = &self.blocks[block];
+        for i in 0..b.size {
+            let k = b.offset + i;
+            self.lower[k] = lower[i];
+            self.upper[k] = upper[i];
+            self.x[k] = self.x[k].clamp(lower[i], upper[i]);
+        }
+    }
+
+    /// Add a residual block reading the given parameter blocks; `term` labels it in the cost report.
+    pub fn add_residual_block(
+        &mut self,
+        term: &str,
+        cost: Box<dyn CostFunction>,
+        loss: Option<Arc<dyn LossFunction>>,
+        blocks: &[usize],
+    ) {
+        let term = match self.terms.iter().position(|t| t == term) {
+            Some(i) => i,
+            None => {
+                self.terms.push(term.to_string());
+                self.terms.len() - 1
+            }
+        };
+        self.residuals.push(ResidualBlock { cost, loss, blocks: blocks.to_vec(), term });
+    }
+
+    /// Current values of a parameter block.
+    pub fn block(&self, block: usize) -> &[f64] {
+        let b = &self.blocks[block];
+        &self.x[b.offset..b.offset + b.size]
+    }
+
+    /// All parameters.
+    pub fn parameters(&self) -> &[f64] {
+        &self.x
+    }
+
+    fn params_of<'a>(&self, x: &'a [f64], rb: &ResidualBlock) -> Vec<&'a [f64]> {
+        rb.blocks.iter().map(|&b| &x[self.blocks[b].offset..self.blocks[b].offset + self.blocks[b].size]).collect()
+    }
+
+    /// Objective and per-term reported costs at `x`; None outside the domain.
+    pub fn evaluate_cost(&self, x: &[f64]) -> Option<(f64, Vec<f64>)> {
+        let mut total = 0.0;
+        let mut terms = vec![0.0; self.terms.len()];
+        let mut r = Vec::new();
+        for rb in &self.residuals {
+            let p = self.params_of(x, rb);
+            r.resize(rb.cost.num_residuals(), 0.0);
+            if !rb.cost.evaluate(&p, &mut r, None) {
+                return None;
+            }
+            let c: f64 = match &rb.loss {
+                Some(l) => r.iter().map(|v| l.evaluate(v * v).rho).sum(),
+                None => r.iter().map(|v| v * v).sum(),
+            };
+            if !c.is_finite() {
+                return None;
+            }
+            total += c;
+            terms[rb.term] += rb.cost.reported_cost(&p).unwrap_or(c);
+        }
+        Some((total, terms))
+    }
+
+    /// Sparsity pattern of the upper triangle at block level → scalar CSC, plus per block pair the
+    /// position of each column's first row of that block.
+    fn pattern(&self) -> Pattern {
+        let nb = self.blocks.len();
+        let mut pairs: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); nb]; // column block → row blocks (≤)
+        for (b, set) in pairs.iter_mut().enumerate() {
+            set.insert(b);
+        }
+        for rb in &self.residuals {
+            for &i in &rb.blocks {
+                for &j in &rb.blocks {
+                    if i <= j {
+                        pairs[j].insert(i);
+                    }
+                }
+            }
+        }
+        let n = self.x.len();
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        let mut row_idx = Vec::new();
+        let mut start = vec![Vec::new(); nb]; // start[j][k] = (row block, first value index per column)
+        col_ptr.push(0usize);
+        for j in 0..nb {
+            let bj = &self.blocks[j];
+            let mut per_row_block: Vec<(usize, Vec<usize>)> = pairs[j].iter().map(|&i| (i, Vec::with_capacity(bj.size))).collect();
+            for cc in 0..bj.size {
+                for (i, starts) in per_row_block.iter_mut() {
+                    let bi = &self.blocks[*i];
+                    starts.push(row_idx.len());
+                    let rows = if *i == j { cc + 1 } else { bi.size };
+                    row_idx.extend(bi.offset..bi.offset + rows);
+                }
+                col_ptr.push(row_idx.len());
+            }
+            start[j] = per_row_block;
+        }
+        Pattern { col_ptr, row_idx, start }
+    }
+
+    /// Minimise the objective from the current parameters.
+    pub fn solve(&mut self, opts: &SolverOptions) -> Summary {
+        self.solve_with_callback(opts, |_| {})
+    }
+
+    /// As [`Problem::solve`], calling `callback` after every iteration (e.g. for a progress bar).
+    pub fn solve_with_callback(&mut self, opts: &SolverOptions, mut callback: impl FnMut(&IterationInfo)) -> Summary {
+        let t0 = Instant::now();
+        let n = self.x.len();
+        let num_residuals = self.residuals.iter().map(|r| r.cost.num_residuals()).sum();
+        let pat = self.pattern();
+        let nnz = pat.row_idx.len();
+        let mut summary = Summary {
+            initial_cost: f64::NAN,
+            final_cost: f64::NAN,
+            term_costs: vec![],
+            iterations: 0,
+            accepted_steps: 0,
+            termination: Termination::InvalidStart,
+            seconds: 0.0,
+            num_parameters: n,
+            num_residuals,
+            normal_nonzeros: nnz,
+            log: vec![],
+        };
+        let Some((mut cost, _)) = self.evaluate_cost(&self.x) else {
+            summary.seconds = t0.elapsed().as_secs_f64();
+            return summary;
+        };
+        summary.initial_cost = cost;
+        let symbolic = SymbolicSparseColMat::<usize>::new_checked(n, n, pat.col_ptr.clone(), None, pat.row_idx.clone());
+        let sym_llt = SymbolicLlt::try_new(symbolic.as_ref(), Side::Upper).expect("symbolic Cholesky of a valid pattern");
+        let mut h = vec![0.0; nnz];
+        let mut g = vec![0.0; n];
+        let mut lambda = opts.initial_damping;
+        let mut need_linearise = true;
+        let mut diag_pos = vec![0usize; n];
+        for (c, d) in diag_pos.iter_mut().enumerate() {
+            *d = pat.col_ptr[c + 1] - 1; // the diagonal is the last row of each column (upper triangle)
+        }
+        let mut termination = Termination::MaxIterations;
+        let mut hd = vec![0.0; nnz];
+        let mut active = vec![false; n];
+        for it in 0..opts.max_iterations {
+            summary.iterations = it + 1;
+            if need_linearise {
+                self.linearise(&pat, &mut h, &mut g);
+                need_linearise = false;
+                // Active set: at a bound with the gradient pushing outwards.
+                for k in 0..n {
+                    active[k] = (self.x[k] <= self.lower[k] && g[k] > 0.0) || (self.x[k] >= self.upper[k] && g[k] < 0.0);
+                }
+                let pg = (0..n).filter(|&k| !active[k]).map(|k| g[k].abs()).fold(0.0, f64::max);
+                if pg < opts.gradient_tolerance {
+                    termination = Termination::GradientTolerance;
+                    break;
+                }
+            }
+            // Damped, active-set-reduced normal equations.
+            hd.copy_from_slice(&h);
+            for k in 0..n {
+                let d = h[diag_pos[k]];
+                hd[diag_pos[k]] = d + lambda * d.max(1e-9);
+            }
+            let mut rhs: Vec<f64> = g.iter().map(|v| -v).collect();
+            for j in 0..n {
+                for p in pat.col_ptr[j]..pat.col_ptr[j + 1] {
+                    let i = pat.row_idx[p];
+                    if active[i] || active[j] {
+                        hd[p] = if i == j { 1.0 } else { 0.0 };
+                    }
+                }
+                if active[j] {
+                    rhs[j] = 0.0;
+                }
+            }
+            let mat = SparseColMatRef::new(symbolic.as_ref(), &hd);
+            let step = match Llt::try_new_with_symbolic(sym_llt.clone(), mat, Side::Upper) {
+                Ok(llt) => {
+                    let mut d = rhs.clone();
+                    llt.solve_in_place(MatMut::from_column_major_slice_mut(&mut d, n, 1));
+                    Some(d)
+                }
+                Err(_) => None,
+            };
+            let active_bounds = active.iter().filter(|&&a| a).count();
+            let Some(delta) = step.filter(|d| d.iter().all(|v| v.is_finite())) else {
+                lambda *= 10.0;
+                let info = IterationInfo { iteration: it, cost, damping: lambda, accepted: false, active_bounds };
+                callback(&info);
+                summary.log.push(info);
+                continue;
+            };
+            // Projected trial point.
+            let trial: Vec<f64> = (0..n).map(|k| (self.x[k] + delta[k]).clamp(self.lower[k], self.upper[k])).collect();
+            let step: Vec<f64> = (0..n).map(|k| trial[k] - self.x[k]).collect();
+            let step_norm = step.iter().map(|v| v * v).sum::<f64>().sqrt();
+            let x_norm = self.x.iter().map(|v| v * v).sum::<f64>().sqrt();
+            // Predicted decrease of the quadratic model gᵀs + ½ sᵀHs.
+            let hs = sym_upper_matvec(&pat, &h, &step);
+            let predicted = -(dot(&g, &step) + 0.5 * dot(&step, &hs));
+            let new_cost = self.evaluate_cost(&trial).map(|c| c.0);
+            let accepted = match new_cost {
+                Some(c) if c < cost => {
+                    let ratio = (cost - c) / predicted.max(1e-300);
+                    let rel = (cost - c) / cost.abs().max(1e-300);
+                    self.x = trial;
+                    cost = c;
+                    need_linearise = true;
+                    summary.accepted_steps += 1;
+                    lambda = if ratio > 0.75 { (lambda / 3.0).max(1e-12) } else if ratio < 0.25 { lambda * 2.0 } else { lambda };
+                    if rel < opts.function_tolerance {
+                        termination = Termination::FunctionTolerance;
+                    }
+                    true
+                }
+                _ => {
+                    lambda *= 4.0;
+                    false
+                }
+            };
+            let info = IterationInfo { iteration: it, cost, damping: lambda, accepted, active_bounds };
+            callback(&info);
+            summary.log.push(info);
+            if accepted && termination == Termination::FunctionTolerance {
+                break;
+            }
+            if step_norm < opts.parameter_tolerance * (x_norm + opts.parameter_tolerance) {
+                termination = Termination::ParameterTolerance;
+                break;
+            }
+            if lambda > 1e16 {
+                termination = Termination::NoProgress;
+                break;
+            }
+        }
+        let (final_cost, terms) = self.evaluate_cost(&self.x).expect("accepted points are in the domain");
+        summary.final_cost = final_cost;
+        summary.term_costs = self.terms.iter().cloned().zip(terms).collect();
+        summary.termination = termination;
+        summary.seconds = t0.elapsed().as_secs_f64();
+        summary
+    }
+
+    /// Gradient g and Gauss–Newton matrix H (upper triangle, pattern order) at the current point.
+    fn linearise(&self, pat: &Pattern, h: &mut [f64], g: &mut [f64]) {
+        h.fill(0.0);
+        g.fill(0.0);
+        let mut r = Vec::new();
+        let mut jac: Vec<Vec<f64>> = Vec::new();
+        let mut w = Vec::new();
+        let mut wg = Vec::new();
+        for rb in &self.residuals {
+            let m = rb.cost.num_residuals();
+            let p = self.params_of(&self.x, rb);
+            r.resize(m, 0.0);
+            jac.resize(rb.blocks.len(), Vec::new());
+            for (k, &b) in rb.blocks.iter().enumerate() {
+                jac[k].clear();
+                jac[k].resize(m * self.blocks[b].size, 0.0);
+            }
+            if !rb.cost.evaluate(&p, &mut r, Some(&mut jac[..rb.blocks.len()])) {
+                continue; // cannot happen at an accepted point; skip defensively
+            }
+            // Per residual: gradient weight 2ρ′ and curvature weight 2w.
+            w.clear();
+            wg.clear();
+            for &ri in r.iter() {
+                match &rb.loss {
+                    Some(l) => {
+                        let v = l.evaluate(ri * ri);
+                        wg.push(2.0 * v.d_rho * ri);
+                        w.push(2.0 * v.weight);
+                    }
+                    None => {
+                        wg.push(2.0 * ri);
+                        w.push(2.0);
+                    }
+                }
+            }
+            for (a, &ba) in rb.blocks.iter().enumerate() {
+                let pa = &self.blocks[ba];
+                let ja = &jac[a];
+                for i in 0..m {
+                    if wg[i] != 0.0 {
+                        let row = &ja[i * pa.size..(i + 1) * pa.size];
+                        for (c, v) in row.iter().enumerate() {
+                            g[pa.offset + c] += wg[i] * v;
+                        }
+                    }
+                }
+                for (b, &bb) in rb.blocks.iter().enumerate() {
+                    if ba > bb {
+                        continue;
+                    }
+                    let pb = &self.blocks[bb];
+                    let jb = &jac[b];
+                    let starts = &pat.start[bb].iter().find(|(i, _)| *i == ba).expect("pattern covers every pair").1;
+                    for cc in 0..pb.size {
+                        let base = starts[cc];
+                        let rows = if ba == bb { cc + 1 } else { pa.size };
+                        for i in 0..m {
+                            let f = w[i] * jb[i * pb.size + cc];
+                            if f == 0.0 {
+                                continue;
+                            }
+                            let ra = &ja[i * pa.size..i * pa.size + rows];
+                            for (rr, v) in ra.iter().enumerate() {
+                                h[base + rr] += f * v;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+struct Pattern {
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    start: Vec<Vec<(usize, Vec<usize>)>>,
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+fn sym_upper_matvec(pat: &Pattern, h: &[f64], x: &[f64]) -> Vec<f64> {
+    let n = x.len();
+    let mut y = vec![0.0; n];
+    for j in 0..n {
+        for p in pat.col_ptr[j]..pat.col_ptr[j + 1] {
+            let i = pat.row_idx[p];
+            y[i] += h[p] * x[j];
+            if i != j {
+                y[j] += h[p] * x[i];
+            }
+        }
+    }
+    y
+}
+
+/// Check a cost function's Jacobians against central finite differences (Ceres' gradient checker):
+/// returns the largest absolute difference, relative to max(1, |analytic|).
+pub fn check_jacobians(cost: &dyn CostFunction, params: &[&[f64]], step: f64) -> f64 {
+    let m = cost.num_residuals();
+    let mut r = vec![0.0; m];
+    let mut jac: Vec<Vec<f64>> = params.iter().map(|p| vec![0.0; m * p.len()]).collect();
+    assert!(cost.evaluate(params, &mut r, Some(&mut jac)), "point outside the domain");
+    let mut worst = 0.0f64;
+    for (b, p) in params.iter().enumerate() {
+        for k in 0..p.len() {
+            let mut plus: Vec<Vec<f64>> = params.iter().map(|v| v.to_vec()).collect();
+            let mut minus = plus.clone();
+            plus[b][k] += step;
+            minus[b][k] -= step;
+            let (mut rp, mut rm) = (vec![0.0; m], vec![0.0; m]);
+            let pp: Vec<&[f64]> = plus.iter().map(|v| v.as_slice()).collect();
+            let pm: Vec<&[f64]> = minus.iter().map(|v| v.as_slice()).collect();
+            assert!(cost.evaluate(&pp, &mut rp, None) && cost.evaluate(&pm, &mut rm, None));
+            for i in 0..m {
+                let fd = (rp[i] - rm[i]) / (2.0 * step);
+                let an = jac[b][i * p.len() + k];
+                worst = worst.max((fd - an).abs() / an.abs().max(1.0));
+            }
+        }
+    }
+    worst
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// r = (x − t) for a 1-block problem.
+    struct Target(Vec<f64>);
+    impl CostFunction for Target {
+        fn num_residuals(&self) -> usize {
+            self.0.len()
+        }
+        fn evaluate(&self, p: &[&[f64]], r: &mut [f64], j: Option<&mut [Vec<f64>]>) -> bool {
+            for i in 0..self.0.len() {
+                r[i] = p[0][i] - self.0[i];
+            }
+            if let Some(j) = j {
+                j[0].fill(0.0);
+                for i in 0..self.0.len() {
+                    j[0][i * self.0.len() + i] = 1.0;
+                }
+            }
+            true
+        }
+    }
+
+    /// Rosenbrock-like coupling between two blocks: r = [10(y − x²), 1 − x].
+    struct Rosen;
+    impl CostFunction for Rosen {
+        fn num_residuals(&self) -> usize {
+            2
+        }
+        fn evaluate(&self, p: &[&[f64]], r: &mut [f64], j: Option<&mut [Vec<f64>]>) -> bool {
+            let (x, y) = (p[0][0], p[1][0]);
+            r[0] = 10.0 * (y - x * x);
+            r[1] = 1.0 - x;
+            if let Some(j) = j {
+                j[0][0] = -20.0 * x;
+                j[0][1] = -1.0;
+                j[1][0] = 10.0;
+                j[1][1] = 0.0;
+            }
+            true
+        }
+    }
+
+    #[test]
+    fn redescending_loss_matches_reference_table() {
+        let l = RedescendingLoss::default();
+        let table = [(0.0, -0.2141), (0.5, -0.1131), (1.0, 0.2601), (2.0, 1.862), (3.0, 4.493), (5.0, 10.713), (10.0, 25.523), (15.0, 36.801), (20.0, 40.5007), (25.0, 40.4749), (50.0, 40.500)];
+        for (e, want) in table {
+            let got = l.rho_e(e).0;
+            assert!((got - want).abs() < 6e-4, "ρ({e}) = {got}, reference {want}");
+        }
+        // Derivative against finite differences, and the loss interface against ρ_e.
+        for e in [0.3, 1.0, 2.9, 7.0, 12.0, 19.0, 30.0] {
+            let h = 1e-6;
+            let fd = (l.rho_e(e + h).0 - l.rho_e(e - h).0) / (2.0 * h);
+            assert!((fd - l.rho_e(e).1).abs() < 1e-7);
+            let v = l.evaluate(e * e);
+            assert!((v.rho - l.rho_e(e).0).abs() < 1e-15);
+            let fds = (l.evaluate(e * e + h).rho - l.evaluate(e * e - h).rho) / (2.0 * h);
+            assert!((fds - v.d_rho).abs() < 1e-6);
+            assert!(v.weight >= 0.0);
+        }
+    }
+
+    #[test]
+    fn solves_coupled_rosenbrock_and_respects_bounds() {
+        let mut p = Problem::new();
+        let a = p.add_parameter_block(&[-1.2]);
+        let b = p.add_parameter_block(&[1.0]);
+        p.add_residual_block("rosen", Box::new(Rosen), None, &[a, b]);
+        let s = p.solve(&SolverOptions { max_iterations: 500, ..Default::default() });
+        assert!(s.final_cost < 1e-16, "{s:?}");
+        assert!((p.block(a)[0] - 1.0).abs() < 1e-6 && (p.block(b)[0] - 1.0).abs() < 1e-6);
+
+        // With x ≤ 0.5 the constrained optimum is x = 0.5, y = 0.25.
+        let mut p = Problem::new();
+        let a = p.add_parameter_block(&[-1.2]);
+        let b = p.add_parameter_block(&[1.0]);
+        p.set_bounds(a, &[f64::NEG_INFINITY], &[0.5]);
+        p.add_residual_block("rosen", Box::new(Rosen), None, &[a, b]);
+        let s = p.solve(&SolverOptions { max_iterations: 500, ..Default::default() });
+        assert!((p.block(a)[0] - 0.5).abs() < 1e-9, "{s:?}");
+        assert!((p.block(b)[0] - 0.25).abs() < 1e-6);
+        assert!(s.log.iter().any(|i| i.active_bounds > 0));
+    }
+
+    #[test]
+    fn robust_loss_rejects_an_outlier() {
+        // Five observations of the same value, one gross outlier: the robust fit stays with the inliers.
+        let obs = [1.0, 1.1, 0.9, 1.05, 0.95, 40.0];
+        let mut p = Problem::new();
+        let a = p.add_parameter_block(&[1.5]);
+        for o in obs {
+            p.add_residual_block("m", Box::new(Target(vec![o])), Some(Arc::new(RedescendingLoss::default())), &[a]);
+        }
+        let s = p.solve(&SolverOptions::default());
+        assert!((p.block(a)[0] - 1.0).abs() < 0.05, "{} {s:?}", p.block(a)[0]);
+        // Term costs are reported and add up.
+        let sum: f64 = s.term_costs.iter().map(|t| t.1).sum();
+        assert!((sum - s.final_cost).abs() < 1e-12);
+    }
+
+    #[test]
+    fn results_are_bit_identical_across_runs() {
+        let run = || {
+            let mut p = Problem::new();
+            let blocks: Vec<usize> = (0..20).map(|i| p.add_parameter_block(&[i as f64 * 0.1, 1.0])).collect();
+            for w in blocks.windows(2) {
+                p.add_residual_block("rosen", Box::new(Rosen), Some(Arc::new(CauchyLoss { scale: 2.0 })), &[w[0], w[1]]);
+            }
+            p.solve(&SolverOptions::default());
+            p.parameters().to_vec()
+        };
+        assert_eq!(run(), run());
+    }
+
+    #[test]
+    fn gradient_checker_detects_a_wrong_jacobian() {
+        struct Wrong;
+        impl CostFunction for Wrong {
+            fn num_residuals(&self) -> usize {
+                1
+            }
+            fn evaluate(&self, p: &[&[f64]], r: &mut [f64], j: Option<&mut [Vec<f64>]>) -> bool {
+                r[0] = p[0][0].sin();
+                if let Some(j) = j {
+                    j[0][0] = p[0][0].sin(); // should be cos
+                }
+                true
+            }
+        }
+        assert!(check_jacobians(&Wrong, &[&[0.3]], 1e-6) > 0.1);
+        assert!(check_jacobians(&Rosen, &[&[0.3], &[0.7]], 1e-6) < 1e-6);
+    }
+}

@@ -1,0 +1,364 @@
+//! AcinoSet scene JSON (`extrinsic_calib/<n>_cam_scene_sba.json`) and the scene-file lookup rule.
+
+use std::path::{Path, PathBuf};
+
+use serde_json::Value;
+
+use crate::error::{IoError, Result};
+
+/// Tolerance on ‖RRᵀ − I‖ (max abs entry) and |det R − 1|.
+pub const ROTATION_TOL: f64 = 1e-6;
+
+/// One camera of a scene, as stored (no interpretation of the distortion model).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneCamera {
+    /// Intrinsic matrix K (row-major).
+    pub k: [[f64; 3]; 3],
+    /// Distortion coefficients (AcinoSet: fisheye k1..k4).
+    pub d: Vec<f64>,
+    /// World→camera rotation matrix (row-major): X_cam = R·X_world + t.
+    pub r: [[f64; 3]; 3],
+    /// World→camera translation, m.
+    pub t: [f64; 3],
+}
+
+/// A multi-camera calibration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scene {
+    /// File it was read from.
+    pub path: PathBuf,
+    /// Image size `[width, height]` in pixels (`camera_resolution`).
+    pub resolution: [u32; 2],
+    /// Cameras; index i ↔ `cam{i+1}`.
+    pub cameras: Vec<SceneCamera>,
+}
+
+/// Parses a JSON file into a value; syntax errors report line and column.
+pub(crate) fn read_json(path: &Path) -> Result<Value> {
+    let text = std::fs::read_to_string(path).map_err(|e| IoError::io(path, e))?;
+    serde_json::from_str(&text).map_err(|e| {
+        let hint = if text.contains("NaN") || text.contains("Infinity") {
+            " (NaN/Infinity are not valid JSON numbers)"
+        } else {
+            ""
+        };
+        IoError::field(
+            path,
+            "<document>",
+            format!(
+                "invalid JSON at line {}, column {}: {e}{hint}",
+                e.line(),
+                e.column()
+            ),
+        )
+    })
+}
+
+/// Field-path aware accessors over a JSON value.
+pub(crate) struct Json<'a> {
+    pub(crate) path: &'a Path,
+}
+
+impl Json<'_> {
+    pub(crate) fn err(&self, field: &str, msg: impl Into<String>) -> IoError {
+        IoError::field(self.path, field, msg)
+    }
+
+    pub(crate) fn number(&self, v: &Value, field: &str) -> Result<f64> {
+        match v.as_f64() {
+            Some(x) if x.is_finite() => Ok(x),
+            Some(_) => Err(self.err(field, "non-finite number")),
+            None => Err(self.err(field, format!("expected a number, found {}", kind(v)))),
+        }
+    }
+
+    pub(crate) fn array<'v>(&self, v: &'v Value, field: &str) -> Result<&'v [Value]> {
+        v.as_array()
+            .map(Vec::as_slice)
+            .ok_or_else(|| self.err(field, format!("expected an array, found {}", kind(v))))
+    }
+
+    /// A vector of numbers, flat `[a, b, …]` or nested column `[[a], [b], …]`.
+    pub(crate) fn vector(&self, v: &Value, field: &str) -> Result<Vec<f64>> {
+        self.array(v, field)?
+            .iter()
+            .enumerate()
+            .map(|(i, e)| {
+                let f = format!("{field}[{i}]");
+                match e {
+                    Value::Array(inner) if inner.len() == 1 => {
+                        self.number(&inner[0], &format!("{f}[0]"))
+                    }
+                    Value::Array(inner) => Err(self.err(
+                        &f,
+                        format!(
+                            "expected a number or a 1-element array, found {} elements",
+                            inner.len()
+                        ),
+                    )),
+                    other => self.number(other, &f),
+                }
+            })
+            .collect()
+    }
+
+    pub(crate) fn matrix3(&self, v: &Value, field: &str) -> Result<[[f64; 3]; 3]> {
+        let rows = self.array(v, field)?;
+        if rows.len() != 3 {
+            return Err(self.err(field, format!("expected 3×3, found {} rows", rows.len())));
+        }
+        let mut m = [[0.0; 3]; 3];
+        for (i, row) in rows.iter().enumerate() {
+            let f = format!("{field}[{i}]");
+            let cells = self.array(row, &f)?;
+            if cells.len() != 3 {
+                return Err(self.err(&f, format!("expected 3 columns, found {}", cells.len())));
+            }
+            for (j, c) in cells.iter().enumerate() {
+                m[i][j] = self.number(c, &format!("{f}[{j}]"))?;
+            }
+        }
+        Ok(m)
+    }
+
+    pub(crate) fn positive_u32(&self, v: &Value, field: &str) -> Result<u32> {
+        match v.as_u64() {
+            Some(n) if n > 0 && n <= u32::MAX as u64 => Ok(n as u32),
+            _ => Err(self.err(field, format!("expected a positive integer, found {v}"))),
+        }
+    }
+
+    pub(crate) fn size2(&self, v: &Value, field: &str) -> Result<[u32; 2]> {
+        let a = self.array(v, field)?;
+        if a.len() != 2 {
+            return Err(self.err(
+                field,
+                format!("expected [width, height], found {} elements", a.len()),
+            ));
+        }
+        Ok([
+            self.positive_u32(&a[0], &format!("{field}[0]"))?,
+            self.positive_u32(&a[1], &format!("{field}[1]"))?,
+        ])
+    }
+}
+
+pub(crate) fn kind(v: &Value) -> &'static str {
+    match v {
+        Value::Null => "null",
+        Value::Bool(_) => "a boolean",
+        Value::Number(_) => "a number",
+        Value::String(_) => "a string",
+        Value::Array(_) => "an array",
+        Value::Object(_) => "an object",
+    }
+}
+
+/// Reads and validates an AcinoSet scene JSON: `camera_resolution [w, h]`, `cameras[i].{k 3×3, d (4×1 nested
+/// or flat; 4 or 5 coefficients), r 3×3 orthonormal with det +1 (within [`ROTATION_TOL`]), t (3×1 nested or
+/// flat)}`. `timestamp` / `created_timestamp` and other keys are ignored.
+pub fn read_scene(path: impl AsRef<Path>) -> Result<Scene> {
+    let path = path.as_ref();
+    let doc = read_json(path)?;
+    let j = Json { path };
+    let obj = doc.as_object().ok_or_else(|| {
+        j.err(
+            "<document>",
+            format!("expected an object, found {}", kind(&doc)),
+        )
+    })?;
+    let get = |key: &str| obj.get(key).ok_or_else(|| j.err(key, "missing"));
+    let resolution = j.size2(get("camera_resolution")?, "camera_resolution")?;
+    let cams = j.array(get("cameras")?, "cameras")?;
+    if cams.is_empty() {
+        return Err(j.err("cameras", "no cameras"));
+    }
+    let mut cameras = Vec::with_capacity(cams.len());
+    for (i, c) in cams.iter().enumerate() {
+        let base = format!("cameras[{i}]");
+        let co = c
+            .as_object()
+            .ok_or_else(|| j.err(&base, format!("expected an object, found {}", kind(c))))?;
+        let field = |key: &str| {
+            let f = format!("{base}.{key}");
+            co.get(key)
+                .map(|v| (v, f.clone()))
+                .ok_or_else(|| j.err(&f, "missing"))
+        };
+        let (v, f) = field("k")?;
+        let k = j.matrix3(v, &f)?;
+        if !(k[0][0] > 0.0 && k[1][1] > 0.0) {
+            return Err(j.err(
+                &f,
+                format!(
+                    "focal lengths must be positive, found fx={}, fy={}",
+                    k[0][0], k[1][1]
+                ),
+            ));
+        }
+        let off = [k[1][0], k[2][0], k[2][1], k[2][2] - 1.0];
+        if off.iter().any(|v| v.abs() > 1e-9) {
+            return Err(j.err(
+                &f,
+                "expected an intrinsic matrix [[fx, s, cx], [0, fy, cy], [0, 0, 1]]",
+            ));
+        }
+        let (v, f) = field("d")?;
+        let d = j.vector(v, &f)?;
+        if !(d.len() == 4 || d.len() == 5) {
+            return Err(j.err(
+                &f,
+                format!(
+                    "expected 4 (fisheye k1..k4) or 5 coefficients, found {}",
+                    d.len()
+                ),
+            ));
+        }
+        let (v, f) = field("r")?;
+        let r = j.matrix3(v, &f)?;
+        check_rotation(&r).map_err(|m| j.err(&f, m))?;
+        let (v, f) = field("t")?;
+        let t = j.vector(v, &f)?;
+        let t: [f64; 3] = t
+            .try_into()
+            .map_err(|t: Vec<f64>| j.err(&f, format!("expected 3 elements, found {}", t.len())))?;
+        cameras.push(SceneCamera { k, d, r, t });
+    }
+    Ok(Scene {
+        path: path.to_path_buf(),
+        resolution,
+        cameras,
+    })
+}
+
+fn check_rotation(r: &[[f64; 3]; 3]) -> std::result::Result<(), String> {
+    let mut worst: f64 = 0.0;
+    for i in 0..3 {
+        for k in 0..3 {
+            let dot: f64 = (0..3).map(|j| r[i][j] * r[k][j]).sum();
+            let target = if i == k { 1.0 } else { 0.0 };
+            worst = worst.max((dot - target).abs());
+        }
+    }
+    let det = r[0][0] * (r[1][1] * r[2][2] - r[1][2] * r[2][1])
+        - r[0][1] * (r[1][0] * r[2][2] - r[1][2] * r[2][0])
+        + r[0][2] * (r[1][0] * r[2][1] - r[1][1] * r[2][0]);
+    if worst > ROTATION_TOL {
+        return Err(format!(
+            "not orthonormal: max |R·Rᵀ − I| = {worst:.3e} > {ROTATION_TOL:e}"
+        ));
+    }
+    if (det - 1.0).abs() > ROTATION_TOL {
+        return Err(format!("not a rotation: det R = {det:.9} (expected +1)"));
+    }
+    Ok(())
+}
+
+/// Finds the scene file of a trial the AcinoSet way: look in `<dir>/extrinsic_calib/`, then in
+/// `extrinsic_calib/` of each parent folder; the nearest folder with a match wins. Within one folder the
+/// preference is `<n>_cam_scene_sba.json`, then `<n>_cam_scene*.json`, then any `[1-9]_cam_scene*.json`
+/// (for several matches of a tier: names containing `_sba` first, then by name). With `n_cameras = None`
+/// only the last tier applies. The error lists every folder searched.
+pub fn find_scene(trial_dir: impl AsRef<Path>, n_cameras: Option<usize>) -> Result<PathBuf> {
+    let trial_dir = trial_dir.as_ref();
+    let start = std::path::absolute(trial_dir).unwrap_or_else(|_| trial_dir.to_path_buf());
+    let mut searched = Vec::new();
+    for dir in start.ancestors() {
+        let calib = dir.join("extrinsic_calib");
+        searched.push(calib.display().to_string());
+        let Ok(entries) = std::fs::read_dir(&calib) else {
+            continue;
+        };
+        let mut names: Vec<String> = entries
+            .filter_map(|e| e.ok())
+            .filter(|e| e.path().is_file())
+            .filter_map(|e| e.file_name().into_string().ok())
+            .collect();
+        names.sort();
+        if let Some(best) = pick_scene(&names, n_cameras) {
+            return Ok(calib.join(best));
+        }
+    }
+    let want = match n_cameras {
+        Some(n) => format!("{n}_cam_scene*.json or [1-9]_cam_scene*.json"),
+        None => "[1-9]_cam_scene*.json".into(),
+    };
+    Err(IoError::trial(
+        trial_dir,
+        format!(
+            "no scene file ({want}) found; searched: {}",
+            searched.join(", ")
+        ),
+    ))
+}
+
+fn pick_scene(sorted_names: &[String], n: Option<usize>) -> Option<String> {
+    let is_scene = |name: &str, prefix: &str| name.starts_with(prefix) && name.ends_with(".json");
+    let mut tiers: Vec<Vec<&String>> = Vec::new();
+    if let Some(n) = n {
+        let exact = format!("{n}_cam_scene_sba.json");
+        tiers.push(sorted_names.iter().filter(|s| **s == exact).collect());
+        let prefix = format!("{n}_cam_scene");
+        tiers.push(
+            sorted_names
+                .iter()
+                .filter(|s| is_scene(s, &prefix))
+                .collect(),
+        );
+    }
+    tiers.push(
+        sorted_names
+            .iter()
+            .filter(|s| {
+                let b = s.as_bytes();
+                b.len() > 1 && (b'1'..=b'9').contains(&b[0]) && is_scene(&s[1..], "_cam_scene")
+            })
+            .collect(),
+    );
+    tiers.into_iter().find(|t| !t.is_empty()).map(|mut t| {
+        t.sort_by_key(|s| (!s.contains("_sba"), s.as_str()));
+        t[0].clone()
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pick_scene_tiers() {
+        let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        let all = names(&[
+            "3_cam_scene.json",
+            "6_cam_scene.json",
+            "6_cam_scene_sba.json",
+            "notes.txt",
+        ]);
+        assert_eq!(pick_scene(&all, Some(6)).unwrap(), "6_cam_scene_sba.json");
+        assert_eq!(pick_scene(&all, Some(3)).unwrap(), "3_cam_scene.json");
+        assert_eq!(pick_scene(&all, None).unwrap(), "6_cam_scene_sba.json");
+        assert_eq!(pick_scene(&all, Some(4)).unwrap(), "6_cam_scene_sba.json");
+        assert_eq!(
+            pick_scene(&names(&["10_cam_scene.json", "x.json"]), None),
+            None
+        );
+        assert_eq!(
+            pick_scene(
+                &names(&["6_cam_scene_v2.json", "6_cam_scene.json"]),
+                Some(6)
+            )
+            .unwrap(),
+            "6_cam_scene.json"
+        );
+    }
+
+    #[test]
+    fn rotation_check() {
+        let id = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        assert!(check_rotation(&id).is_ok());
+        let refl = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]];
+        assert!(check_rotation(&refl).unwrap_err().contains("det"));
+        let skew = [[1.0, 1e-3, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        assert!(check_rotation(&skew).unwrap_err().contains("orthonormal"));
+    }
+}
