@@ -1,1 +1,35 @@
-//! acinonyx-camera
+//! Camera models for acinonyx.
+//!
+//! The FTE engine and the solvers need to project 3D points into calibrated cameras thousands of times per
+//! iteration, with derivatives, and the baselines need undistortion and triangulation. This crate provides
+//! exactly that, standalone (no other acinonyx crate):
+//!
+//! * [`Camera`]: intrinsics ([`Intrinsics`]), lens model ([`Distortion`]: OpenCV fisheye / Kannala–Brandt
+//!   k1..k4, OpenCV radial–tangential k1, k2, p1, p2, k3, or none) and pose ([`Pose`]: fixed [`Extrinsics`]
+//!   X_c = R·X_w + t, or per-frame extrinsics for rotating cameras, see
+//!   [`Extrinsics::rotated_about_camera_y`]);
+//! * projection ([`Camera::project`]) with an analytic Jacobian ([`Camera::project_with_jacobian`],
+//!   allocation-free) and a generic-scalar version for dual numbers ([`Camera::project_generic`]);
+//!   formulas of fte-reference.md §3, checked against OpenCV values in the tests;
+//! * undistortion to normalised coordinates ([`Camera::undistort`], Newton with a convergence check);
+//! * triangulation: multi-view DLT ([`triangulate_dlt`]) and the AcinoSet TRI pairwise baseline
+//!   ([`triangulate_pairwise`]);
+//! * construction from OpenCV-style K, d, R, t with validation ([`Camera::from_kdrt`]) and Anipose
+//!   `calibration.toml` reading/writing ([`anipose`]).
+//!
+//! Conventions (fte-reference.md §1): world → camera extrinsics, camera centre C = −Rᵀt, pixel origin at
+//! the top-left pixel with x right and y down, on the raw (distorted) image.
+
+#![warn(missing_docs)]
+
+pub mod anipose;
+mod camera;
+mod lens;
+pub mod rodrigues;
+mod triangulate;
+
+pub use camera::{
+    ry_passive, Camera, CameraError, Extrinsics, Mat3, ModelHint, Pose, MIN_DEPTH, ORTHONORMAL_TOL,
+};
+pub use lens::{Distortion, Intrinsics, Mat2, FISHEYE_R_EPS2};
+pub use triangulate::{triangulate_dlt, triangulate_normalised, triangulate_pairwise};

@@ -1,1 +1,510 @@
-//! acinonyx-fte
+//! # acinonyx-fte
+//!
+//! Full Trajectory Estimation: fit a [`Skeleton`] to every 2-D keypoint of a trial at once.
+//!
+//! The problem is built from the solver's vocabulary: one parameter block per frame (that frame's
+//! generalised coordinates, bounded by the joint limits), one [`problem::FrameMeasurements`] residual
+//! block per frame (all cameras × markers through AcinoSet's redescending loss, weight 1/σ_marker), and a
+//! [`problem::ConstantAcceleration`] block per window of four frames. Later terms (pose and motion priors,
+//! physics) are further residual blocks on the same parameter blocks; the solver does not change.
+//!
+//! Initialisation uses the data alone: with several cameras, pairwise triangulation, a rigid placement
+//! of the zero pose and a robust 3-D fit of the skeleton to the triangulated markers; with one camera, the
+//! trunk marker's viewing ray intersected with a plane at the marker's standing height above the ground,
+//! a straight-line fit of that track, and the heading from its direction of motion.
+
+pub mod problem;
+
+use acinonyx_camera::{triangulate_pairwise, Camera, Extrinsics};
+use acinonyx_io::Point2;
+use acinonyx_model::Skeleton;
+use acinonyx_solver::{CauchyLoss, LossFunction, Problem, RedescendingLoss, SolverOptions, Summary};
+use problem::{ConstantAcceleration, FrameMeasurements, MarkerTargets, Obs};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Everything a reconstruction reads.
+#[derive(Clone)]
+pub struct Input {
+    /// Skeleton.
+    pub skeleton: Arc<Skeleton>,
+    /// Cameras (fixed or per-frame poses).
+    pub cameras: Arc<Vec<Camera>>,
+    /// Consecutive video frame numbers.
+    pub frames: Vec<i64>,
+    /// Frame rate (Hz).
+    pub fps: f64,
+    /// `points[camera][frame_index][marker]`, markers in skeleton order.
+    pub points: Vec<Vec<Vec<Option<Point2>>>>,
+    /// Height of the ground plane (world z, m).
+    pub ground_z: f64,
+}
+
+/// Settings of a reconstruction.
+#[derive(Clone, Debug)]
+pub struct Options {
+    /// Points with a likelihood ≤ this are left out (AcinoSet: 0.5). Points without likelihood are kept.
+    pub likelihood_threshold: f64,
+    /// The measurement loss.
+    pub loss: RedescendingLoss,
+    /// Solver settings of the main solve.
+    pub solver: SolverOptions,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            likelihood_threshold: 0.5,
+            loss: RedescendingLoss::default(),
+            solver: SolverOptions { max_iterations: 100, function_tolerance: 1e-8, ..Default::default() },
+        }
+    }
+}
+
+/// Errors of the estimation layer.
+#[derive(Debug, thiserror::Error)]
+pub enum FteError {
+    /// Inconsistent input.
+    #[error("{0}")]
+    Input(String),
+}
+
+/// Result of a reconstruction.
+#[derive(Clone, Debug)]
+pub struct Solution {
+    /// Generalised coordinates per frame.
+    pub q: Vec<Vec<f64>>,
+    /// Marker positions per frame.
+    pub positions: Vec<Vec<[f64; 3]>>,
+    /// Summary of the initialisation solve (if any).
+    pub init_summary: Option<Summary>,
+    /// Summary of the main solve.
+    pub summary: Summary,
+    /// Seconds spent initialising (triangulation, placement, 3-D fit).
+    pub init_seconds: f64,
+    /// Number of observations used / left out by the likelihood threshold.
+    pub used_observations: usize,
+    /// Observations below the likelihood threshold.
+    pub dropped_observations: usize,
+}
+
+impl Input {
+    fn n_frames(&self) -> usize {
+        self.frames.len()
+    }
+    fn extrinsics(&self, f: usize) -> Result<Vec<Extrinsics>, FteError> {
+        self.cameras
+            .iter()
+            .map(|c| {
+                c.extrinsics_at(self.frames[f])
+                    .copied()
+                    .ok_or_else(|| FteError::Input(format!("camera {} has no pose for frame {}", c.name, self.frames[f])))
+            })
+            .collect()
+    }
+    /// Whether a point passes the likelihood threshold (unknown likelihood passes).
+    pub fn usable(p: &Option<Point2>, threshold: f64) -> Option<[f64; 2]> {
+        match p {
+            Some(p) if p.likelihood.is_none_or(|l| l > threshold) => Some([p.x, p.y]),
+            _ => None,
+        }
+    }
+    fn validate(&self) -> Result<(), FteError> {
+        if self.frames.is_empty() {
+            return Err(FteError::Input("no frames to reconstruct".into()));
+        }
+        if self.points.len() != self.cameras.len() {
+            return Err(FteError::Input(format!("{} cameras but 2-D points for {}", self.cameras.len(), self.points.len())));
+        }
+        for (c, p) in self.points.iter().enumerate() {
+            if p.len() != self.n_frames() || p.iter().any(|f| f.len() != self.skeleton.n_markers()) {
+                return Err(FteError::Input(format!("camera {}: 2-D points do not match frames × markers", self.cameras[c].name)));
+            }
+        }
+        if !(self.fps.is_finite() && self.fps > 0.0) {
+            return Err(FteError::Input(format!("frame rate must be a positive number, got {}", self.fps)));
+        }
+        Ok(())
+    }
+}
+
+/// TRI baseline (AcinoSet): pairwise fisheye DLT of every marker over camera pairs (i, i+1 mod C), mean
+/// over pairs; None where no pair saw the marker.
+pub fn triangulate(input: &Input, threshold: f64) -> Result<Vec<Vec<Option<[f64; 3]>>>, FteError> {
+    input.validate()?;
+    let mut out = Vec::with_capacity(input.n_frames());
+    for f in 0..input.n_frames() {
+        let ext = input.extrinsics(f)?;
+        let cams: Vec<(&Camera, &Extrinsics)> = input.cameras.iter().zip(ext.iter()).collect();
+        let row = (0..input.skeleton.n_markers())
+            .map(|l| {
+                let obs: Vec<Option<[f64; 2]>> = (0..cams.len()).map(|c| Input::usable(&input.points[c][f][l], threshold)).collect();
+                triangulate_pairwise(&cams, &obs)
+            })
+            .collect();
+        out.push(row);
+    }
+    Ok(out)
+}
+
+fn median(v: &mut [f64]) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    let n = v.len();
+    Some(if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) })
+}
+
+/// Least-squares line y = a + b·t over the given samples; None with fewer than two distinct t.
+fn line_fit(t: &[f64], y: &[f64]) -> Option<(f64, f64)> {
+    let n = t.len() as f64;
+    if t.len() < 2 {
+        return None;
+    }
+    let (mt, my) = (t.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    let stt: f64 = t.iter().map(|v| (v - mt) * (v - mt)).sum();
+    if stt <= 0.0 {
+        return None;
+    }
+    let sty: f64 = t.iter().zip(y).map(|(a, b)| (a - mt) * (b - my)).sum();
+    let b = sty / stt;
+    Some((my - b * mt, b))
+}
+
+/// Robust line fit: least squares, then again without samples beyond 3 median absolute deviations.
+fn robust_line(t: &[f64], y: &[f64]) -> Option<(f64, f64)> {
+    let (a, b) = line_fit(t, y)?;
+    let mut res: Vec<f64> = t.iter().zip(y).map(|(ti, yi)| (yi - a - b * ti).abs()).collect();
+    let mad = median(&mut res.clone())?.max(1e-9);
+    res = t.iter().zip(y).map(|(ti, yi)| (yi - a - b * ti).abs()).collect();
+    let keep: Vec<usize> = (0..t.len()).filter(|&i| res[i] <= 3.0 * 1.4826 * mad).collect();
+    let tk: Vec<f64> = keep.iter().map(|&i| t[i]).collect();
+    let yk: Vec<f64> = keep.iter().map(|&i| y[i]).collect();
+    line_fit(&tk, &yk).or(Some((a, b)))
+}
+
+/// Geometry of the skeleton's zero pose that initialisation needs.
+struct ZeroPose {
+    /// Marker offsets from the root origin at q = 0 (except root position).
+    offsets: Vec<[f64; 3]>,
+    /// Forward direction angle in the xy plane at q = 0 (towards the nose).
+    forward: f64,
+    /// Index of the trunk marker (nearest the centroid).
+    trunk: usize,
+    /// Height of the root above the lowest marker at q = 0.
+    root_height: f64,
+    /// Yaw coordinate of the root and its sign.
+    yaw: (usize, f64),
+}
+
+fn zero_pose(sk: &Skeleton) -> Result<ZeroPose, FteError> {
+    let q0 = vec![0.0; sk.n_coords()];
+    let m: Vec<[f64; 3]> = sk.markers(&q0);
+    let n = m.len() as f64;
+    let c = [0, 1, 2].map(|k| m.iter().map(|p| p[k]).sum::<f64>() / n);
+    let nose = sk.marker_index("nose").unwrap_or(0);
+    let forward = (m[nose][1] - c[1]).atan2(m[nose][0] - c[0]);
+    let trunk = (0..m.len())
+        .min_by(|&a, &b| {
+            let d = |p: &[f64; 3]| (p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2) + (p[2] - c[2]).powi(2);
+            d(&m[a]).total_cmp(&d(&m[b]))
+        })
+        .expect("skeleton has markers");
+    let root_height = -m.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min);
+    // The root's yaw: the coordinate whose change rotates the zero pose about world z.
+    let yaw = find_yaw(sk).ok_or_else(|| FteError::Input(format!("skeleton '{}': cannot find a root yaw coordinate", sk.name())))?;
+    Ok(ZeroPose { offsets: m, forward, trunk, root_height, yaw })
+}
+
+fn find_yaw(sk: &Skeleton) -> Option<(usize, f64)> {
+    let q0 = vec![0.0; sk.n_coords()];
+    let base: Vec<[f64; 3]> = sk.markers(&q0);
+    let nose = sk.marker_index("nose").unwrap_or(0);
+    let root = sk.root_position();
+    let centroid = |m: &[[f64; 3]]| [0, 1].map(|k| m.iter().map(|p| p[k]).sum::<f64>() / m.len() as f64);
+    let angle = |m: &[[f64; 3]]| {
+        let c = centroid(m);
+        (m[nose][1] - c[1]).atan2(m[nose][0] - c[0])
+    };
+    (0..sk.n_coords()).filter(|i| !root.iter().any(|r| r.index == *i)).find_map(|i| {
+        let mut q = q0.clone();
+        q[i] = 0.1;
+        let m: Vec<[f64; 3]> = sk.markers(&q);
+        // Pure yaw of the whole body: every marker keeps its height while the body turns.
+        let heights_kept = m.iter().zip(&base).all(|(a, b)| (a[2] - b[2]).abs() < 1e-9);
+        let turn = angle(&m) - angle(&base);
+        (heights_kept && turn.abs() > 1e-3).then(|| (i, turn.signum()))
+    })
+}
+
+fn rotz(a: f64, v: [f64; 3]) -> [f64; 3] {
+    let (s, c) = a.sin_cos();
+    [c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]]
+}
+
+/// Initial coordinates from the data alone (no ground truth): see the crate documentation.
+pub fn initialise(input: &Input, opts: &Options) -> Result<(Vec<Vec<f64>>, Option<Summary>), FteError> {
+    input.validate()?;
+    let sk = &input.skeleton;
+    let zp = zero_pose(sk)?;
+    let nf = input.n_frames();
+    let t: Vec<f64> = input.frames.iter().map(|&f| f as f64).collect();
+    let root = sk.root_position();
+    if input.cameras.len() >= 2 {
+        let tri = triangulate(input, opts.likelihood_threshold)?;
+        // Track of the per-frame median of triangulated markers → heading from its motion.
+        let mut tt = vec![];
+        let mut cen = [vec![], vec![], vec![]];
+        for (f, row) in tri.iter().enumerate() {
+            let pts: Vec<[f64; 3]> = row.iter().flatten().copied().collect();
+            if pts.len() >= 3 {
+                tt.push(t[f]);
+                for k in 0..3 {
+                    cen[k].push(median(&mut pts.iter().map(|p| p[k]).collect::<Vec<_>>()).unwrap());
+                }
+            }
+        }
+        let lines: Vec<(f64, f64)> = (0..3)
+            .map(|k| robust_line(&tt, &cen[k]))
+            .collect::<Option<_>>()
+            .ok_or_else(|| FteError::Input("fewer than two frames with triangulated markers: cannot initialise".into()))?;
+        let heading = lines[1].1.atan2(lines[0].1);
+        let psi = (heading - zp.forward) * zp.yaw.1;
+        let mut q = vec![vec![0.0; sk.n_coords()]; nf];
+        for f in 0..nf {
+            q[f][zp.yaw.0] = psi;
+            // Root = median over markers of (X_l − R offset_l); else the line.
+            let est: Vec<[f64; 3]> = tri[f]
+                .iter()
+                .enumerate()
+                .filter_map(|(l, x)| x.map(|x| {
+                    let o = rotz(heading - zp.forward, zp.offsets[l]);
+                    [x[0] - o[0], x[1] - o[1], x[2] - o[2]]
+                }))
+                .collect();
+            for k in 0..3 {
+                let v = if est.len() >= 3 {
+                    median(&mut est.iter().map(|p| p[k]).collect::<Vec<_>>()).unwrap()
+                } else {
+                    let o = rotz(heading - zp.forward, [0.0; 3]);
+                    lines[k].0 + lines[k].1 * t[f] - o[k]
+                };
+                q[f][root[k].index] = v * root[k].sign;
+            }
+        }
+        // Robust 3-D fit of the skeleton to the triangulated markers with the motion model.
+        let mut p = Problem::new();
+        let (lo, hi) = sk.bounds();
+        let blocks: Vec<usize> = q.iter().map(|qf| p.add_parameter_block(qf)).collect();
+        for &b in &blocks {
+            p.set_bounds(b, &lo, &hi);
+        }
+        let loss: Arc<dyn LossFunction> = Arc::new(CauchyLoss { scale: 1.0 });
+        for (f, row) in tri.iter().enumerate() {
+            let targets: Vec<(usize, [f64; 3])> = row.iter().enumerate().filter_map(|(l, x)| x.map(|x| (l, x))).collect();
+            if !targets.is_empty() {
+                p.add_residual_block("targets", Box::new(MarkerTargets { skeleton: sk.clone(), targets, scale: 0.05 }), Some(loss.clone()), &[blocks[f]]);
+            }
+        }
+        add_model(&mut p, input, &blocks);
+        let s = p.solve(&SolverOptions { max_iterations: 60, function_tolerance: 1e-6, ..Default::default() });
+        let q = blocks.iter().map(|&b| p.block(b).to_vec()).collect();
+        Ok((q, Some(s)))
+    } else {
+        // Monocular: trunk ray ∩ plane at the trunk marker's standing height.
+        let cam = &input.cameras[0];
+        let h = input.ground_z + zp.root_height + zp.offsets[zp.trunk][2];
+        let (mut tt, mut xs) = (vec![], [vec![], vec![], vec![]]);
+        for f in 0..nf {
+            let Some(uv) = Input::usable(&input.points[0][f][zp.trunk], opts.likelihood_threshold) else { continue };
+            let ext = input.extrinsics(f)?[0];
+            let Some(n) = cam.undistort(uv) else { continue };
+            // Ray X = C + s·Rᵀ(n, 1).
+            let c = ext.centre();
+            let d = [0, 1, 2].map(|k| ext.r[0][k] * n[0] + ext.r[1][k] * n[1] + ext.r[2][k]);
+            if d[2].abs() < 1e-9 {
+                continue;
+            }
+            let s = (h - c[2]) / d[2];
+            if s <= 0.0 {
+                continue;
+            }
+            tt.push(t[f]);
+            for k in 0..3 {
+                xs[k].push(c[k] + s * d[k]);
+            }
+        }
+        let lines: Vec<(f64, f64)> = (0..3)
+            .map(|k| robust_line(&tt, &xs[k]))
+            .collect::<Option<_>>()
+            .ok_or_else(|| {
+                FteError::Input(format!(
+                    "monocular initialisation needs the trunk marker '{}' in at least two frames",
+                    sk.markers[zp.trunk].name
+                ))
+            })?;
+        let heading = lines[1].1.atan2(lines[0].1);
+        let psi = (heading - zp.forward) * zp.yaw.1;
+        let o = rotz(heading - zp.forward, zp.offsets[zp.trunk]);
+        let q = (0..nf)
+            .map(|f| {
+                let mut qf = vec![0.0; sk.n_coords()];
+                qf[zp.yaw.0] = psi;
+                for k in 0..3 {
+                    qf[root[k].index] = (lines[k].0 + lines[k].1 * t[f] - o[k]) * root[k].sign;
+                }
+                qf
+            })
+            .collect();
+        Ok((q, None))
+    }
+}
+
+fn add_model(p: &mut Problem, input: &Input, blocks: &[usize]) {
+    let model = ConstantAcceleration::new(input.skeleton.sigmas(), input.fps);
+    for n in 3..blocks.len() {
+        p.add_residual_block(
+            "model",
+            Box::new(ConstantAcceleration { fps2: model.fps2, sigma: model.sigma.clone(), modelled: model.modelled.clone() }),
+            None,
+            &[blocks[n - 3], blocks[n - 2], blocks[n - 1], blocks[n]],
+        );
+    }
+}
+
+/// A built FTE problem: the solver problem plus the bookkeeping to read results back.
+pub struct FteProblem {
+    /// The solver problem (add further residual blocks, e.g. priors, before solving).
+    pub problem: Problem,
+    /// Parameter block of each frame.
+    pub blocks: Vec<usize>,
+    /// Observations used.
+    pub used: usize,
+    /// Observations below the threshold.
+    pub dropped: usize,
+}
+
+/// Build the FTE problem from initial coordinates.
+pub fn build(input: &Input, opts: &Options, q0: &[Vec<f64>]) -> Result<FteProblem, FteError> {
+    input.validate()?;
+    let sk = &input.skeleton;
+    let mut p = Problem::new();
+    let (lo, hi) = sk.bounds();
+    let blocks: Vec<usize> = q0.iter().map(|qf| p.add_parameter_block(qf)).collect();
+    for &b in &blocks {
+        p.set_bounds(b, &lo, &hi);
+    }
+    let loss: Arc<dyn LossFunction> = Arc::new(opts.loss);
+    let (mut used, mut dropped) = (0, 0);
+    for f in 0..input.n_frames() {
+        let ext = input.extrinsics(f)?;
+        let mut obs = vec![];
+        for (c, cam_pts) in input.points.iter().enumerate() {
+            for (l, pt) in cam_pts[f].iter().enumerate() {
+                match Input::usable(pt, opts.likelihood_threshold) {
+                    Some(uv) => obs.push(Obs { camera: c, marker: l, uv, weight: 1.0 / sk.markers[l].sigma_px }),
+                    None if pt.is_some() => dropped += 1,
+                    None => {}
+                }
+            }
+        }
+        used += obs.len();
+        if !obs.is_empty() {
+            p.add_residual_block(
+                "measurement",
+                Box::new(FrameMeasurements { skeleton: sk.clone(), cameras: input.cameras.clone(), extrinsics: ext, obs }),
+                Some(loss.clone()),
+                &[blocks[f]],
+            );
+        }
+    }
+    add_model(&mut p, input, &blocks);
+    Ok(FteProblem { problem: p, blocks, used, dropped })
+}
+
+/// Initialise, build and solve. `configure` may add residual blocks (priors) before the solve.
+pub fn reconstruct(input: &Input, opts: &Options, configure: impl FnOnce(&mut FteProblem)) -> Result<Solution, FteError> {
+    let t0 = Instant::now();
+    let (q0, init_summary) = initialise(input, opts)?;
+    let init_seconds = t0.elapsed().as_secs_f64();
+    let mut fp = build(input, opts, &q0)?;
+    configure(&mut fp);
+    let summary = fp.problem.solve(&opts.solver);
+    let q: Vec<Vec<f64>> = fp.blocks.iter().map(|&b| fp.problem.block(b).to_vec()).collect();
+    let positions = q.iter().map(|qf| input.skeleton.markers(qf)).collect();
+    Ok(Solution { q, positions, init_summary, summary, init_seconds, used_observations: fp.used, dropped_observations: fp.dropped })
+}
+
+/// Reprojection errors (px) of the used observations: (camera, marker, error).
+pub fn reprojection_errors(input: &Input, positions: &[Vec<[f64; 3]>], threshold: f64) -> Result<Vec<(usize, usize, f64)>, FteError> {
+    let mut out = vec![];
+    for (f, pos) in positions.iter().enumerate() {
+        let ext = input.extrinsics(f)?;
+        for (c, cam) in input.cameras.iter().enumerate() {
+            for (l, pt) in input.points[c][f].iter().enumerate() {
+                if let Some(uv) = Input::usable(pt, threshold) {
+                    if let Some(p) = cam.project(&ext[c], pos[l]) {
+                        out.push((c, l, ((p[0] - uv[0]).powi(2) + (p[1] - uv[1]).powi(2)).sqrt()));
+                    }
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Median, mean and 90th percentile.
+pub fn stats(v: &[f64]) -> Option<(f64, f64, f64)> {
+    if v.is_empty() {
+        return None;
+    }
+    let mut s = v.to_vec();
+    s.sort_by(|a, b| a.total_cmp(b));
+    let mean = s.iter().sum::<f64>() / s.len() as f64;
+    let med = median(&mut s.clone()).unwrap();
+    let p90 = s[((0.9 * (s.len() - 1) as f64).round() as usize).min(s.len() - 1)];
+    Some((med, mean, p90))
+}
+
+/// AcinoSet's own objective (fte-reference.md §4.3) evaluated on a trajectory: Σ_n Σ_p (Δ³x·fps²/σ_p)²
+/// (dx, ddx by backward differences; the free first-frame velocity and acceleration set so the first two
+/// model slacks vanish, as at AcinoSet's optimum) + Σ ρ(w·(π(FK) − meas)) over every present 2-D point,
+/// where w = 1/σ if its likelihood passes the threshold and 0 (cost ρ(0)) otherwise. Returns
+/// (model term, measurement term).
+pub fn acinoset_objective(input: &Input, q: &[Vec<f64>], threshold: f64, loss: &RedescendingLoss) -> Result<(f64, f64), FteError> {
+    let sk = &input.skeleton;
+    let sig = sk.sigmas();
+    let fps2 = input.fps * input.fps;
+    let mut model = 0.0;
+    for n in 3..q.len() {
+        for p in 0..sk.n_coords() {
+            if sig[p] > 0.0 {
+                let d = q[n][p] - 3.0 * q[n - 1][p] + 3.0 * q[n - 2][p] - q[n - 3][p];
+                model += (d * fps2 / sig[p]).powi(2);
+            }
+        }
+    }
+    let mut meas = 0.0;
+    for (f, qf) in q.iter().enumerate() {
+        let pos: Vec<[f64; 3]> = sk.markers(qf);
+        let ext = input.extrinsics(f)?;
+        for (c, cam) in input.cameras.iter().enumerate() {
+            for (l, pt) in input.points[c][f].iter().enumerate() {
+                let Some(pt) = pt else { continue };
+                match Input::usable(&Some(*pt), threshold) {
+                    Some(uv) => {
+                        let w = 1.0 / sk.markers[l].sigma_px;
+                        let (a, b) = match cam.project(&ext[c], pos[l]) {
+                            Some(p) => ((p[0] - uv[0]) * w, (p[1] - uv[1]) * w),
+                            None => (problem::BEHIND_CAMERA_RESIDUAL, problem::BEHIND_CAMERA_RESIDUAL),
+                        };
+                        meas += loss.rho_e(a.abs()).0 + loss.rho_e(b.abs()).0;
+                    }
+                    None => meas += 2.0 * loss.rho_zero(),
+                }
+            }
+        }
+    }
+    Ok((model, meas))
+}

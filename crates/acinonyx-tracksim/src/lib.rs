@@ -1,1 +1,527 @@
-//! acinonyx-tracksim
+//! # acinonyx-tracksim — closed-loop rig simulator, capture-yield metrics and rig-log tooling
+//!
+//! No recorded rig logs are public, so the tracker of `acinonyx-track` is evaluated in a faithful
+//! closed-loop simulation: a subject scenario ([`scenario`]), the detector (10 Hz on a 100 Hz stream,
+//! latency, 5 px noise, misses, false positives, only inside the field of view), the 50 Hz tracker,
+//! the firmware's PWM current command, and the motor as a current-driven inertia θ̈ = b·i (b = N·K_t/J is
+//! not public; default 19.5 rad s⁻² A⁻¹, always recorded) with optional friction, 1.5 A limit, encoder
+//! quantisation (102000 counts/rev) and the ESCON speed-sense quantisation ([`rig`]). A rotating and a
+//! static recording camera (60 fps by default) watch the same scenario; [`metrics`] counts frames in view,
+//! the 10-bin histogram of the subject's image position, the central-20 % fraction, RMS centring error and
+//! time at current saturation. [`logs`] parses the rig's log formats and synchronises encoder angle to frames.
+//!
+//! Entry points for the CLI: [`TrackSimArgs`] + [`run`] (`track-sim`), [`TrackSweepArgs`] + [`run_sweep`]
+//! (`track-sweep`).
+
+pub mod logs;
+pub mod metrics;
+pub mod plot;
+pub mod rig;
+pub mod scenario;
+pub mod sim;
+
+use acinonyx_track::{ControllerMode, PseudoObs, F_WEBCAM_PX, F_ZOOM_PX, IMAGE_WIDTH_PX};
+use anyhow::{bail, Context, Result};
+use metrics::{summarise, Summary};
+use rig::{DetectorModel, MotorParams};
+use scenario::{Scenario, SCENARIOS};
+use sim::{simulate, SimConfig, SimOutput};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Controller selection on the command line.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ControllerArg {
+    /// Paper gains (float), firmware EKF.
+    Paper,
+    /// Integer-truncated gains as the public firmware compiles them.
+    FirmwareAsBuilt,
+    /// Latency-compensated estimator + feed-forward tracking controller.
+    Best,
+}
+
+impl From<ControllerArg> for ControllerMode {
+    fn from(c: ControllerArg) -> Self {
+        match c {
+            ControllerArg::Paper => ControllerMode::Paper,
+            ControllerArg::FirmwareAsBuilt => ControllerMode::FirmwareAsBuilt,
+            ControllerArg::Best => ControllerMode::Best,
+        }
+    }
+}
+
+/// Pseudo-observation reading on the command line.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PseudoArg {
+    /// As coded in the firmware (φ = θ̂ for 10 steps, then freeze).
+    Firmware,
+    /// As the paper text reads (encoder-only, then φ ~ N(0, (π/4)²)).
+    Paper,
+}
+
+impl From<PseudoArg> for PseudoObs {
+    fn from(p: PseudoArg) -> Self {
+        match p {
+            PseudoArg::Firmware => PseudoObs::Firmware,
+            PseudoArg::Paper => PseudoObs::Paper,
+        }
+    }
+}
+
+/// Camera optics.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OpticsArg {
+    /// Logitech C920-class webcam, 1280×720, f = 948.8 px (HFOV 68°).
+    Webcam,
+    /// Arducam zoom option, 1280×720, f = 1969.7 px (HFOV 36°).
+    Zoom,
+}
+
+/// Model options shared by `track-sim` and `track-sweep`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ModelArgs {
+    /// Plant gain b = N·K_t/J (rad s⁻² A⁻¹); not public, 19.5 is an inference.
+    #[arg(long, default_value_t = 19.5)]
+    pub plant_gain: f64,
+    /// Viscous friction (1/s).
+    #[arg(long, default_value_t = 0.0)]
+    pub friction_viscous: f64,
+    /// Coulomb friction as an acceleration (rad/s²).
+    #[arg(long, default_value_t = 0.0)]
+    pub friction_coulomb: f64,
+    /// Current-loop time constant (ms); 0 = ideal current drive.
+    #[arg(long, default_value_t = 0.0)]
+    pub current_tau_ms: f64,
+    /// Dropout pseudo-observation reading for `paper` and `firmware-as-built`.
+    #[arg(long, value_enum, default_value_t = PseudoArg::Firmware)]
+    pub pseudo: PseudoArg,
+    /// Camera optics.
+    #[arg(long, value_enum, default_value_t = OpticsArg::Webcam)]
+    pub optics: OpticsArg,
+    /// Detector latency jitter, full width of a uniform distribution (ms).
+    #[arg(long, default_value_t = 10.0)]
+    pub jitter_ms: f64,
+    /// Probability of a false-positive box per processed image.
+    #[arg(long, default_value_t = 0.02)]
+    pub false_positive_rate: f64,
+    /// Detector box-centre noise σ (px).
+    #[arg(long, default_value_t = 5.0)]
+    pub noise_px: f64,
+    /// Recording frame rate for counting frames (fps).
+    #[arg(long, default_value_t = 60.0)]
+    pub fps: f64,
+    /// `best` only: triple closed-loop pole (rad/s) for the gains.
+    #[arg(long, default_value_t = acinonyx_track::tracker::BEST_POLE)]
+    pub best_pole: f64,
+    /// `best` only: white-jerk spectral density of the subject azimuth (rad² s⁻⁵).
+    #[arg(long, default_value_t = acinonyx_track::tracker::BEST_Q_PHI)]
+    pub best_q_phi: f64,
+    /// Simulated duration (s); default: the scenario's (the subject keeps moving beyond it).
+    #[arg(long)]
+    pub duration: Option<f64>,
+}
+
+/// `acinonyx track-sim`: one closed-loop run.
+#[derive(clap::Args, Debug, Clone)]
+pub struct TrackSimArgs {
+    /// Scenario: cheetah-25ms-8m, cheetah-25ms-10m, cheetah-25ms-12m, human-5ms-6m, cheetah-curve-decel.
+    #[arg(long, default_value = "cheetah-25ms-10m")]
+    pub scenario: String,
+    /// Controller.
+    #[arg(long, value_enum, default_value_t = ControllerArg::Paper)]
+    pub controller: ControllerArg,
+    /// Mean detector latency, capture to controller (ms).
+    #[arg(long, default_value_t = 100.0)]
+    pub latency_ms: f64,
+    /// Probability that the detector misses a visible subject.
+    #[arg(long, default_value_t = 0.0)]
+    pub miss_rate: f64,
+    /// RNG seed.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Output directory (created).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Also write rig-format logs (encoder, KF, detector, frame stamps) to OUT/logs/.
+    #[arg(long)]
+    pub write_logs: bool,
+    /// Model options.
+    #[command(flatten)]
+    pub model: ModelArgs,
+}
+
+/// Build and validate a simulation config.
+#[allow(clippy::too_many_arguments)]
+pub fn build_config(
+    scenario: &str,
+    controller: ControllerMode,
+    latency_ms: f64,
+    miss_rate: f64,
+    seed: u64,
+    m: &ModelArgs,
+    record_logs: bool,
+) -> Result<SimConfig> {
+    let scenario = Scenario::by_name(scenario)?;
+    let check = |ok: bool, what: &str| -> Result<()> {
+        if ok {
+            Ok(())
+        } else {
+            bail!("invalid option: {what}")
+        }
+    };
+    check(
+        (0.0..=1.0).contains(&miss_rate),
+        "--miss-rate must be in [0, 1]",
+    )?;
+    check(
+        (0.0..=1.0).contains(&m.false_positive_rate),
+        "--false-positive-rate must be in [0, 1]",
+    )?;
+    check(
+        (0.0..=500.0).contains(&latency_ms),
+        "--latency-ms must be in [0, 500]",
+    )?;
+    check(
+        (0.0..=100.0).contains(&m.jitter_ms),
+        "--jitter-ms must be in [0, 100]",
+    )?;
+    check(
+        m.plant_gain > 0.0 && m.plant_gain.is_finite(),
+        "--plant-gain must be > 0",
+    )?;
+    check(
+        m.friction_viscous >= 0.0 && m.friction_coulomb >= 0.0,
+        "friction must be >= 0",
+    )?;
+    check(m.current_tau_ms >= 0.0, "--current-tau-ms must be >= 0")?;
+    check(
+        m.noise_px >= 0.0 && m.noise_px.is_finite(),
+        "--noise-px must be >= 0",
+    )?;
+    check(
+        m.best_pole > 0.0 && m.best_pole <= 50.0,
+        "--best-pole must be in (0, 50]",
+    )?;
+    check(
+        m.best_q_phi > 0.0 && m.best_q_phi.is_finite(),
+        "--best-q-phi must be > 0",
+    )?;
+    check(m.fps > 0.0 && m.fps <= 1000.0, "--fps must be in (0, 1000]")?;
+    let duration = m.duration.unwrap_or(scenario.duration);
+    check(
+        duration > 0.0 && duration <= 3600.0,
+        "--duration must be in (0, 3600] s",
+    )?;
+    let f_px = match m.optics {
+        OpticsArg::Webcam => F_WEBCAM_PX,
+        OpticsArg::Zoom => F_ZOOM_PX,
+    };
+    Ok(SimConfig {
+        scenario,
+        mode: controller,
+        pseudo: m.pseudo.into(),
+        detector: DetectorModel {
+            f_px,
+            width: IMAGE_WIDTH_PX,
+            latency: latency_ms * 1e-3,
+            jitter: m.jitter_ms * 1e-3,
+            noise_px: m.noise_px,
+            miss_rate,
+            false_positive_rate: m.false_positive_rate,
+        },
+        motor: MotorParams {
+            plant_gain: m.plant_gain,
+            viscous: m.friction_viscous,
+            coulomb: m.friction_coulomb,
+            current_tau: m.current_tau_ms * 1e-3,
+            ..MotorParams::default()
+        },
+        fps: m.fps,
+        best_pole: m.best_pole,
+        best_q_phi: m.best_q_phi,
+        seed,
+        duration,
+        record_logs,
+    })
+}
+
+fn create_dir(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("creating output directory {}", dir.display()))
+}
+
+/// Write `summary.json`, `trace.csv`, `frames.csv`, `histogram.png`, `traces.png` (and logs) into `dir`.
+pub fn write_outputs(dir: &Path, cfg: &SimConfig, out: &SimOutput, s: &Summary) -> Result<()> {
+    create_dir(dir)?;
+    let p = dir.join("summary.json");
+    let json = serde_json::json!({ "summary": s, "config": cfg });
+    // Flatten: summary fields at the top level, the full config under "config".
+    let mut obj = serde_json::to_value(s)?;
+    if let (Some(o), Some(c)) = (obj.as_object_mut(), json.get("config")) {
+        o.insert("config".into(), c.clone());
+    }
+    std::fs::write(&p, serde_json::to_string_pretty(&obj)?)
+        .with_context(|| format!("writing {}", p.display()))?;
+    let write_csv =
+        |name: &str, rows: &mut dyn FnMut(&mut csv::Writer<std::fs::File>) -> Result<()>| {
+            let p = dir.join(name);
+            let mut w =
+                csv::Writer::from_path(&p).with_context(|| format!("creating {}", p.display()))?;
+            rows(&mut w).with_context(|| format!("writing {}", p.display()))?;
+            w.flush()
+                .with_context(|| format!("writing {}", p.display()))
+        };
+    write_csv("trace.csv", &mut |w| {
+        for r in &out.trace {
+            w.serialize(r)?;
+        }
+        Ok(())
+    })?;
+    write_csv("frames.csv", &mut |w| {
+        for r in &out.frames {
+            w.serialize(r)?;
+        }
+        Ok(())
+    })?;
+    plot::histogram_png(&dir.join("histogram.png"), s)?;
+    plot::traces_png(&dir.join("traces.png"), s, &out.trace)?;
+    if let Some(l) = &out.logs {
+        let ld = dir.join("logs");
+        create_dir(&ld)?;
+        for (name, lines) in [
+            ("1_encoder_vals-sim.txt", &l.encoder),
+            ("kf_vals-sim.txt", &l.kf),
+            ("yolo_cmds-sim.txt", &l.yolo),
+            ("1_timestamps-sim.txt", &l.timestamps),
+        ] {
+            let p = ld.join(name);
+            let mut f = std::io::BufWriter::new(
+                std::fs::File::create(&p).with_context(|| format!("creating {}", p.display()))?,
+            );
+            for line in lines {
+                writeln!(f, "{line}").with_context(|| format!("writing {}", p.display()))?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Run `track-sim`: simulate, write outputs, print a one-line summary (always including the plant gain).
+pub fn run(args: &TrackSimArgs) -> Result<()> {
+    let cfg = build_config(
+        &args.scenario,
+        args.controller.into(),
+        args.latency_ms,
+        args.miss_rate,
+        args.seed,
+        &args.model,
+        args.write_logs,
+    )?;
+    let out = simulate(&cfg);
+    let s = summarise(&cfg, &out);
+    write_outputs(&args.out, &cfg, &out, &s)?;
+    println!(
+        "track-sim {} controller={} pseudo={} plant_gain b={} rad/s^2/A latency={} ms miss={} seed={}: \
+         frames in view rotating {} / static {} (ideal {}), central-20% {:.3}, RMS centring {:.1} px, \
+         saturation {:.3}{} -> {}",
+        s.scenario,
+        s.controller,
+        s.pseudo_observation,
+        s.plant_gain,
+        s.latency_ms,
+        s.miss_rate,
+        s.seed,
+        s.frames_in_view_rotating,
+        s.frames_in_view_static,
+        s.frames_in_view_ideal,
+        s.central20_fraction,
+        s.rms_centring_px,
+        s.saturation_fraction,
+        if s.endstop_hit { ", END STOP HIT" } else { "" },
+        args.out.display()
+    );
+    Ok(())
+}
+
+/// `acinonyx track-sweep`: scenarios × controllers × latency × miss rate, averaged over seeds.
+#[derive(clap::Args, Debug, Clone)]
+pub struct TrackSweepArgs {
+    /// Output directory for `sweep.csv` and `sweep.md`.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Seeds per cell (1..=N), averaged.
+    #[arg(long, default_value_t = 10)]
+    pub seeds: u64,
+    /// Scenarios (comma-separated); default: all.
+    #[arg(long, value_delimiter = ',')]
+    pub scenarios: Vec<String>,
+    /// Latencies (ms, comma-separated).
+    #[arg(long, value_delimiter = ',', default_values_t = [0.0, 50.0, 100.0, 150.0])]
+    pub latencies_ms: Vec<f64>,
+    /// Miss rates (comma-separated).
+    #[arg(long, value_delimiter = ',', default_values_t = [0.0, 0.3, 0.5])]
+    pub miss_rates: Vec<f64>,
+    /// Model options.
+    #[command(flatten)]
+    pub model: ModelArgs,
+}
+
+/// One averaged cell of the sweep.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct SweepRow {
+    /// Scenario.
+    pub scenario: String,
+    /// Controller.
+    pub controller: String,
+    /// Latency (ms).
+    pub latency_ms: f64,
+    /// Miss rate.
+    pub miss_rate: f64,
+    /// Seeds averaged.
+    pub seeds: u64,
+    /// Mean frames in view, rotating.
+    pub frames_rotating: f64,
+    /// Mean frames in view, static.
+    pub frames_static: f64,
+    /// Mean ideal frames (upper bound).
+    pub frames_ideal: f64,
+    /// Mean rotating/static ratio.
+    pub ratio: f64,
+    /// Smallest ratio over the seeds.
+    pub ratio_min: f64,
+    /// Mean central-20 % fraction (rotating).
+    pub central20: f64,
+    /// Mean RMS centring error (px).
+    pub rms_px: f64,
+    /// Mean saturation fraction.
+    pub saturation: f64,
+    /// Fraction of seeds that hit the end stop.
+    pub endstop: f64,
+}
+
+/// Run the sweep and return its rows (also used by tests).
+pub fn sweep_rows(args: &TrackSweepArgs) -> Result<Vec<SweepRow>> {
+    if args.seeds == 0 {
+        bail!("invalid option: --seeds must be >= 1");
+    }
+    let scenarios: Vec<String> = if args.scenarios.is_empty() {
+        SCENARIOS.iter().map(|s| s.to_string()).collect()
+    } else {
+        args.scenarios.clone()
+    };
+    let mut rows = Vec::new();
+    for sc in &scenarios {
+        for ctrl in [
+            ControllerMode::Paper,
+            ControllerMode::FirmwareAsBuilt,
+            ControllerMode::Best,
+        ] {
+            for &lat in &args.latencies_ms {
+                for &miss in &args.miss_rates {
+                    let mut acc = [0.0f64; 8];
+                    let mut rmin = f64::INFINITY;
+                    for seed in 1..=args.seeds {
+                        let cfg = build_config(sc, ctrl, lat, miss, seed, &args.model, false)?;
+                        let s = summarise(&cfg, &simulate(&cfg));
+                        let ratio = s.view_ratio.unwrap_or(0.0);
+                        rmin = rmin.min(ratio);
+                        for (a, v) in acc.iter_mut().zip([
+                            s.frames_in_view_rotating as f64,
+                            s.frames_in_view_static as f64,
+                            s.frames_in_view_ideal as f64,
+                            ratio,
+                            s.central20_fraction,
+                            s.rms_centring_px,
+                            s.saturation_fraction,
+                            f64::from(u8::from(s.endstop_hit)),
+                        ]) {
+                            *a += v;
+                        }
+                    }
+                    let n = args.seeds as f64;
+                    let m = acc.map(|a| a / n);
+                    rows.push(SweepRow {
+                        scenario: sc.clone(),
+                        controller: ctrl.name().into(),
+                        latency_ms: lat,
+                        miss_rate: miss,
+                        seeds: args.seeds,
+                        frames_rotating: m[0],
+                        frames_static: m[1],
+                        frames_ideal: m[2],
+                        ratio: m[3],
+                        ratio_min: rmin,
+                        central20: m[4],
+                        rms_px: m[5],
+                        saturation: m[6],
+                        endstop: m[7],
+                    });
+                }
+            }
+        }
+    }
+    Ok(rows)
+}
+
+/// Markdown table of sweep rows.
+pub fn sweep_markdown(rows: &[SweepRow]) -> String {
+    let mut s = String::from(
+        "| scenario | controller | latency ms | miss | frames rot | frames static | frames ideal | ratio (mean) | ratio (min) | central 20 % | RMS px | saturation | end stop |\n\
+         |---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+    );
+    for r in rows {
+        s.push_str(&format!(
+            "| {} | {} | {} | {} | {:.1} | {:.1} | {:.1} | {:.2} | {:.2} | {:.3} | {:.0} | {:.3} | {:.1} |\n",
+            r.scenario,
+            r.controller,
+            r.latency_ms,
+            r.miss_rate,
+            r.frames_rotating,
+            r.frames_static,
+            r.frames_ideal,
+            r.ratio,
+            r.ratio_min,
+            r.central20,
+            r.rms_px,
+            r.saturation,
+            r.endstop
+        ));
+    }
+    s
+}
+
+/// Run `track-sweep`: write `OUT/sweep.csv` and `OUT/sweep.md`.
+pub fn run_sweep(args: &TrackSweepArgs) -> Result<()> {
+    let rows = sweep_rows(args)?;
+    create_dir(&args.out)?;
+    let p = args.out.join("sweep.csv");
+    let mut w = csv::Writer::from_path(&p).with_context(|| format!("creating {}", p.display()))?;
+    for r in &rows {
+        w.serialize(r)
+            .with_context(|| format!("writing {}", p.display()))?;
+    }
+    w.flush()
+        .with_context(|| format!("writing {}", p.display()))?;
+    let md = format!(
+        "Plant gain b = {} rad s⁻² A⁻¹, optics {:?}, pseudo-observation {:?}, fps {}, jitter {} ms, \
+         false positives {}/image, {} seeds per cell.\n\n{}",
+        args.model.plant_gain,
+        args.model.optics,
+        args.model.pseudo,
+        args.model.fps,
+        args.model.jitter_ms,
+        args.model.false_positive_rate,
+        args.seeds,
+        sweep_markdown(&rows)
+    );
+    let p = args.out.join("sweep.md");
+    std::fs::write(&p, md).with_context(|| format!("writing {}", p.display()))?;
+    println!(
+        "track-sweep: {} cells x {} seeds (plant_gain b = {}) -> {}",
+        rows.len(),
+        args.seeds,
+        args.model.plant_gain,
+        args.out.display()
+    );
+    Ok(())
+}

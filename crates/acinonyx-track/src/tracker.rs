@@ -1,0 +1,588 @@
+//! The 50 Hz tracker step: detection association, EKF update schedule, controller.
+
+use crate::control::{ControlOutput, Feedforward, FsfController, FsfGains, PtosParams};
+use crate::ekf::{white_jerk_q, Ekf, EkfParams, Vec6, PHI, PHI_D, PHI_DD, THETA};
+use libm::atan;
+
+/// Which controller/estimator combination runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ControllerMode {
+    /// Paper gains as floating point, firmware EKF and update schedule.
+    Paper,
+    /// As compiled from the public firmware: gains truncated to integers (no velocity feedback).
+    FirmwareAsBuilt,
+    /// Latency-compensated estimator (delayed azimuth update, second-order model) and a tracking
+    /// controller with rate/acceleration feed-forward of the estimated subject motion.
+    Best,
+}
+
+impl ControllerMode {
+    /// Name used on the command line and in outputs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Paper => "paper",
+            Self::FirmwareAsBuilt => "firmware-as-built",
+            Self::Best => "best",
+        }
+    }
+}
+
+/// The two readings of the dropout pseudo-observation (tracker-reference §4).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PseudoObs {
+    /// As coded: on each of the first 10 steps without a new detection, observe φ = θ̂ (subject at the
+    /// image centre) with variance (π/4)²; afterwards freeze the filter and hold the last reference.
+    Firmware,
+    /// As the paper reads: steps without detection are encoder-only updates; after more than 10 missed
+    /// steps add the pseudo-measurement φ ~ N(0, (π/4)²) (towards the home direction).
+    Paper,
+}
+
+impl PseudoObs {
+    /// Name used on the command line and in outputs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Firmware => "firmware",
+            Self::Paper => "paper",
+        }
+    }
+}
+
+/// How one box is chosen when several arrive.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Association {
+    /// The box nearest the image centre (what the rig's detector node does).
+    NearestCentre,
+    /// The box nearest the subject's predicted image position; nearest the centre before any detection.
+    NearestPrevious,
+}
+
+/// Choose one box among `boxes` (each `640 − c_x`, px). `predicted` is the predicted position of the
+/// subject in the same units (used by [`Association::NearestPrevious`]). Boxes farther than `gate_px`
+/// from the prediction are rejected (use `f64::INFINITY` for no gate). Returns `None` if nothing is left.
+pub fn associate(
+    boxes: &[f64],
+    mode: Association,
+    predicted: Option<f64>,
+    gate_px: f64,
+) -> Option<f64> {
+    let target = match (mode, predicted) {
+        (Association::NearestPrevious, Some(p)) => p,
+        _ => 0.0,
+    };
+    let gated = matches!(mode, Association::NearestPrevious) && predicted.is_some();
+    boxes
+        .iter()
+        .copied()
+        .filter(|b| b.is_finite())
+        .filter(|b| !gated || (b - target).abs() <= gate_px)
+        .min_by(|a, b| (a - target).abs().total_cmp(&(b - target).abs()))
+}
+
+/// Tracker configuration. Constructors give the three rig modes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrackerConfig {
+    /// Controller mode.
+    pub mode: ControllerMode,
+    /// Dropout behaviour for `Paper` and `FirmwareAsBuilt` (ignored by `Best`).
+    pub pseudo: PseudoObs,
+    /// Filter constants.
+    pub ekf: EkfParams,
+    /// Controller gains as used (already truncated for `FirmwareAsBuilt`).
+    pub gains: FsfGains,
+    /// Current limit (A).
+    pub current_limit: f64,
+    /// Reference clamp / software travel limit (rad); π/3 on the rig.
+    pub angle_limit: f64,
+    /// Box association.
+    pub association: Association,
+    /// Association gate (px) for `NearestPrevious`.
+    pub gate_px: f64,
+    /// Clamp incoming `pix` to ±320 px before the first detection and ±640 px after (firmware).
+    pub clamp_pix: bool,
+    /// Number of steps without detection before the dropout behaviour changes (10 on the rig).
+    pub lost_steps: u32,
+    /// `Best`: assumed age of a detection when it is used (s): detector latency + mean polling delay.
+    pub detection_lag: f64,
+    /// `Best`: variance of the delayed azimuth measurement (rad²).
+    pub r_azimuth: f64,
+    /// `Best`: nominal plant gain b̂ (rad s⁻² A⁻¹) for the acceleration feed-forward.
+    pub plant_gain: f64,
+    /// `Best`: prior azimuth rate (rad/s, towards the image centre) for a subject first seen more than
+    /// 5 % of the width off centre — a subject entering the field of view must be moving inwards.
+    pub entry_rate: f64,
+    /// `Best`: detections needed before the association gate applies; the gate is also lifted after
+    /// `lost_steps` steps without a detection so a diverged estimate can be recovered.
+    pub gate_after: u32,
+    /// `Best`: parameters of the proximate-time-optimal tracking law.
+    pub ptos: PtosParams,
+    /// `Best`: standard deviation of the detection age around `detection_lag` (s). The Int16 message has
+    /// no stamp and is polled at 50 Hz, so the age is uncertain by ±dt/2 plus latency jitter; the azimuth
+    /// measurement variance grows by (σ_t·(φ̂̇ − θ̇))².
+    pub timing_sigma: f64,
+}
+
+impl TrackerConfig {
+    /// Paper gains (floating point), firmware EKF, `pseudo` dropout reading, detector-style association.
+    pub fn paper(f_px: f64, pseudo: PseudoObs) -> Self {
+        let ekf = EkfParams::firmware(f_px);
+        Self {
+            mode: ControllerMode::Paper,
+            pseudo,
+            ekf,
+            gains: FsfGains::PAPER,
+            current_limit: 1.5,
+            angle_limit: core::f64::consts::FRAC_PI_3,
+            association: Association::NearestCentre,
+            gate_px: f64::INFINITY,
+            clamp_pix: true,
+            lost_steps: 10,
+            detection_lag: 0.0,
+            r_azimuth: 0.0,
+            plant_gain: 19.5,
+            entry_rate: 0.0,
+            gate_after: 0,
+            ptos: PtosParams::default(),
+            timing_sigma: 0.0,
+        }
+    }
+
+    /// As [`TrackerConfig::paper`] but with the gains truncated to integers as the firmware compiles them.
+    pub fn firmware_as_built(f_px: f64, pseudo: PseudoObs) -> Self {
+        Self {
+            mode: ControllerMode::FirmwareAsBuilt,
+            gains: FsfGains::PAPER.int_truncated(),
+            ..Self::paper(f_px, pseudo)
+        }
+    }
+
+    /// The improved tracker for a detector of latency `latency_s` (s) and assumed plant gain `plant_gain`,
+    /// with all closed-loop poles at −[`BEST_POLE`].
+    pub fn best(f_px: f64, latency_s: f64, plant_gain: f64) -> Self {
+        let mut ekf = EkfParams::firmware(f_px);
+        let dt = ekf.dt;
+        ekf.transition = crate::ekf::transition(dt, true);
+        // Motor: the encoder dominates; subject: white jerk sized for a 25 m/s pass at ~8 m
+        // (peak jerk 2(v/d)³ ≈ 60 rad/s³).
+        ekf.q = white_jerk_q(dt, BEST_Q_THETA, BEST_Q_PHI);
+        ekf.x0 = [0.0; 6];
+        ekf.p0_diag[crate::ekf::PHI_DD] = 25.0;
+        ekf.p0_diag[crate::ekf::PHI_D] = 4.0;
+        // Estimates may leave the travel range (only the reference is clamped).
+        ekf.angle_limit = core::f64::consts::FRAC_PI_2;
+        let px_rad = 5.0 / f_px;
+        Self {
+            mode: ControllerMode::Best,
+            gains: FsfGains::triple_pole(BEST_POLE, plant_gain),
+            entry_rate: 1.0,
+            gate_after: 3,
+            timing_sigma: 0.0065,
+            association: Association::NearestPrevious,
+            gate_px: 400.0,
+            clamp_pix: false,
+            detection_lag: latency_s + 0.5 * dt,
+            r_azimuth: px_rad * px_rad + 1e-6,
+            plant_gain,
+            ekf,
+            ..Self::paper(f_px, PseudoObs::Paper)
+        }
+    }
+}
+
+/// Closed-loop pole (rad/s, triple) of the `Best` controller.
+pub const BEST_POLE: f64 = 10.0;
+/// White-jerk spectral density of the motor axis in the `Best` filter (rad² s⁻⁵).
+pub const BEST_Q_THETA: f64 = 10.0;
+/// White-jerk spectral density of the subject azimuth in the `Best` filter (rad² s⁻⁵).
+pub const BEST_Q_PHI: f64 = 100.0;
+
+/// Sensor inputs of one 50 Hz step.
+#[derive(Clone, Copy, Debug)]
+pub struct StepInput<'a> {
+    /// Encoder angle (rad, firmware sign: +count·2π/102000).
+    pub theta_enc: f64,
+    /// Motor rate from the speed sense (rad/s).
+    pub theta_dot: f64,
+    /// Boxes of a detection message that arrived since the last step (each `640 − c_x`, px);
+    /// `None` when no message arrived (the detector publishes nothing without a box).
+    pub boxes: Option<&'a [f64]>,
+}
+
+/// What the filter did on a step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum UpdateKind {
+    /// No detection yet: filter idle, reference 0.
+    NotStarted,
+    /// Predict + encoder + detection.
+    Detection,
+    /// Predict + encoder + firmware pseudo-observation φ = θ̂.
+    PseudoCentre,
+    /// Predict + encoder only.
+    EncoderOnly,
+    /// Predict + encoder + paper pseudo-observation φ = 0.
+    PseudoHome,
+    /// Filter frozen (firmware after 10 missed steps); last reference held.
+    Frozen,
+}
+
+impl UpdateKind {
+    /// Short name for logs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::NotStarted => "not_started",
+            Self::Detection => "detection",
+            Self::PseudoCentre => "pseudo_centre",
+            Self::EncoderOnly => "encoder_only",
+            Self::PseudoHome => "pseudo_home",
+            Self::Frozen => "frozen",
+        }
+    }
+}
+
+/// Result of one step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepOutput {
+    /// Commanded current (A) and saturation flag.
+    pub control: ControlOutput,
+    /// Reference angle used by the controller (rad).
+    pub reference: f64,
+    /// Filter state after the step.
+    pub state: Vec6,
+    /// What the filter did.
+    pub update: UpdateKind,
+    /// The box used, if any (px).
+    pub selected: Option<f64>,
+}
+
+/// Length of the encoder history (steps) used to look up the camera angle at capture time.
+pub const HISTORY: usize = 32;
+
+/// The tracker: everything the microcontroller keeps between steps.
+#[derive(Clone, Copy, Debug)]
+pub struct Tracker {
+    /// Configuration.
+    pub cfg: TrackerConfig,
+    /// Filter.
+    pub ekf: Ekf,
+    /// Controller.
+    pub ctrl: FsfController,
+    started: bool,
+    missed: u32,
+    detections: u32,
+    reference: f64,
+    history: [f64; HISTORY],
+    head: usize,
+    steps: u32,
+}
+
+impl Tracker {
+    /// New tracker at rest.
+    pub fn new(cfg: TrackerConfig) -> Self {
+        Self {
+            cfg,
+            ekf: Ekf::new(cfg.ekf),
+            ctrl: FsfController::new(cfg.gains, cfg.current_limit, cfg.ekf.dt),
+            started: false,
+            missed: 0,
+            detections: 0,
+            reference: 0.0,
+            history: [0.0; HISTORY],
+            head: 0,
+            steps: 0,
+        }
+    }
+
+    /// Encoder angle `lag` seconds ago, linearly interpolated in the step history.
+    fn theta_at_lag(&self, lag: f64, now: f64) -> f64 {
+        let dt = self.cfg.ekf.dt;
+        let avail = (self.steps as usize).min(HISTORY);
+        if avail == 0 {
+            return now;
+        }
+        let back = (lag / dt).max(0.0);
+        let max_back = (avail - 1) as f64;
+        let back = back.min(max_back);
+        let k = libm::floor(back) as usize;
+        let frac = back - k as f64;
+        let at = |k: usize| self.history[(self.head + HISTORY - 1 - k) % HISTORY];
+        let a = at(k);
+        let b = if k < avail - 1 { at(k + 1) } else { a };
+        a + frac * (b - a)
+    }
+
+    /// One 50 Hz step: association, filter, controller.
+    pub fn step(&mut self, input: StepInput<'_>) -> StepOutput {
+        // Record the encoder angle for capture-time lookups.
+        self.history[self.head] = input.theta_enc;
+        self.head = (self.head + 1) % HISTORY;
+        self.steps = self.steps.saturating_add(1);
+
+        let cfg = self.cfg;
+        let f = cfg.ekf.f_px;
+        let predicted =
+            if self.started && self.detections >= cfg.gate_after && self.missed < cfg.lost_steps {
+                let lag = cfg.detection_lag;
+                let theta_cap = self.theta_at_lag(lag, input.theta_enc);
+                let x = &self.ekf.x;
+                let phi_cap = x[PHI] - lag * x[PHI_D] + 0.5 * lag * lag * x[PHI_DD];
+                Some(f * libm::tan(theta_cap - phi_cap))
+            } else {
+                None
+            };
+        let selected = input
+            .boxes
+            .and_then(|b| associate(b, cfg.association, predicted, cfg.gate_px))
+            .map(|p| {
+                if cfg.clamp_pix {
+                    let l = if self.started { 640.0 } else { 320.0 };
+                    p.clamp(-l, l)
+                } else {
+                    p
+                }
+            });
+
+        let update = match cfg.mode {
+            ControllerMode::Best => self.filter_best(input.theta_enc, input.theta_dot, selected),
+            _ => self.filter_rig(input.theta_enc, selected),
+        };
+        if update == UpdateKind::Detection {
+            self.detections = self.detections.saturating_add(1);
+        }
+        let x = self.ekf.x;
+        let l = cfg.angle_limit;
+        let control = match cfg.mode {
+            ControllerMode::Best => {
+                // Hold still until two detections have given the subject's rate: moving on the first
+                // one alone would chase a stale position.
+                let settled = self.detections >= 2;
+                let r = if settled { x[PHI] } else { input.theta_enc };
+                let clamped = r.abs() >= l;
+                self.reference = r.clamp(-l, l);
+                let ff = if clamped || !settled {
+                    Feedforward {
+                        r_dot: 0.0,
+                        r_ddot: 0.0,
+                        plant_gain: cfg.plant_gain,
+                    }
+                } else {
+                    Feedforward {
+                        r_dot: x[PHI_D],
+                        r_ddot: x[PHI_DD],
+                        plant_gain: cfg.plant_gain,
+                    }
+                };
+                self.ctrl.step_ptos(
+                    self.reference,
+                    ff,
+                    input.theta_enc,
+                    input.theta_dot,
+                    &cfg.ptos,
+                    l,
+                )
+            }
+            _ => {
+                if matches!(
+                    update,
+                    UpdateKind::Detection
+                        | UpdateKind::PseudoCentre
+                        | UpdateKind::EncoderOnly
+                        | UpdateKind::PseudoHome
+                ) {
+                    self.reference = x[PHI];
+                }
+                self.reference = self.reference.clamp(-l, l);
+                self.ctrl
+                    .step(self.reference, input.theta_enc, input.theta_dot)
+            }
+        };
+        StepOutput {
+            control,
+            reference: self.reference,
+            state: x,
+            update,
+            selected,
+        }
+    }
+
+    fn filter_rig(&mut self, theta_enc: f64, pix: Option<f64>) -> UpdateKind {
+        if let Some(p) = pix {
+            self.ekf.predict();
+            self.ekf.update_detection(theta_enc, p);
+            self.started = true;
+            self.missed = 0;
+            return UpdateKind::Detection;
+        }
+        if !self.started {
+            return UpdateKind::NotStarted;
+        }
+        match self.cfg.pseudo {
+            PseudoObs::Firmware => {
+                if self.missed < self.cfg.lost_steps {
+                    self.ekf.predict();
+                    let theta_pred = self.ekf.x[THETA];
+                    self.ekf.update_encoder_pseudo(theta_enc, theta_pred);
+                    self.missed += 1;
+                    UpdateKind::PseudoCentre
+                } else {
+                    UpdateKind::Frozen
+                }
+            }
+            PseudoObs::Paper => {
+                self.ekf.predict();
+                self.missed = self.missed.saturating_add(1);
+                if self.missed > self.cfg.lost_steps {
+                    self.ekf.update_encoder_pseudo(theta_enc, 0.0);
+                    UpdateKind::PseudoHome
+                } else {
+                    self.ekf.update_encoder(theta_enc);
+                    UpdateKind::EncoderOnly
+                }
+            }
+        }
+    }
+
+    fn filter_best(&mut self, theta_enc: f64, theta_dot: f64, pix: Option<f64>) -> UpdateKind {
+        let lag = self.cfg.detection_lag;
+        if let Some(p) = pix {
+            let theta_cap = self.theta_at_lag(lag, theta_enc);
+            let phi_cap = theta_cap - atan(p / self.cfg.ekf.f_px);
+            // (Re-)acquire on the first detection and after a long gap (e.g. after a lone false positive).
+            if !self.started || self.missed > 2 * self.cfg.lost_steps {
+                self.detections = 0;
+                // Initialise at the first detection instead of pulling from a guess; a subject first seen
+                // more than 64 px off centre is entering the view from that side, i.e. moving towards the centre.
+                let rate = if libm::fabs(p) > 0.05 * crate::IMAGE_WIDTH_PX {
+                    self.cfg.entry_rate * libm::copysign(1.0, p)
+                } else {
+                    0.0
+                };
+                self.ekf = Ekf::new(self.cfg.ekf);
+                self.ekf.x = [0.0; 6];
+                self.ekf.x[PHI_D] = rate;
+                self.ekf.x[PHI] = phi_cap + lag * rate;
+                self.ekf.x[THETA] = theta_enc;
+                self.started = true;
+            }
+            self.ekf.predict();
+            let rel = (self.ekf.x[PHI_D] - theta_dot) * self.cfg.timing_sigma;
+            self.ekf.update_delayed_azimuth(
+                theta_enc,
+                phi_cap,
+                lag,
+                self.cfg.r_azimuth + rel * rel,
+            );
+            self.missed = 0;
+            return UpdateKind::Detection;
+        }
+        if !self.started {
+            return UpdateKind::NotStarted;
+        }
+        self.ekf.predict();
+        self.ekf.update_encoder(theta_enc);
+        self.missed = self.missed.saturating_add(1);
+        UpdateKind::EncoderOnly
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn association_modes() {
+        let boxes = [300.0, -40.0, 120.0];
+        assert_eq!(
+            associate(&boxes, Association::NearestCentre, Some(280.0), 1e9),
+            Some(-40.0)
+        );
+        assert_eq!(
+            associate(&boxes, Association::NearestPrevious, Some(280.0), 1e9),
+            Some(300.0)
+        );
+        assert_eq!(
+            associate(&boxes, Association::NearestPrevious, None, 1e9),
+            Some(-40.0)
+        );
+        assert_eq!(
+            associate(&boxes, Association::NearestPrevious, Some(600.0), 100.0),
+            None
+        );
+        assert_eq!(associate(&[], Association::NearestCentre, None, 1e9), None);
+    }
+
+    fn input(theta: f64, boxes: Option<&[f64]>) -> StepInput<'_> {
+        StepInput {
+            theta_enc: theta,
+            theta_dot: 0.0,
+            boxes,
+        }
+    }
+
+    #[test]
+    fn firmware_schedule_pseudo_then_freeze() {
+        let mut t = Tracker::new(TrackerConfig::paper(948.8, PseudoObs::Firmware));
+        assert_eq!(t.step(input(0.0, None)).update, UpdateKind::NotStarted);
+        assert_eq!(
+            t.step(input(0.0, Some(&[-100.0]))).update,
+            UpdateKind::Detection
+        );
+        for _ in 0..10 {
+            assert_eq!(t.step(input(0.0, None)).update, UpdateKind::PseudoCentre);
+        }
+        let before = t.ekf.x;
+        let out = t.step(input(0.0, None));
+        assert_eq!(out.update, UpdateKind::Frozen);
+        assert_eq!(before, t.ekf.x, "frozen filter must not change");
+    }
+
+    #[test]
+    fn paper_schedule_encoder_then_home() {
+        let mut t = Tracker::new(TrackerConfig::paper(948.8, PseudoObs::Paper));
+        t.step(input(0.0, Some(&[-100.0])));
+        for _ in 0..10 {
+            assert_eq!(t.step(input(0.0, None)).update, UpdateKind::EncoderOnly);
+        }
+        assert_eq!(t.step(input(0.0, None)).update, UpdateKind::PseudoHome);
+    }
+
+    #[test]
+    fn first_detection_clamped_to_320() {
+        let mut t = Tracker::new(TrackerConfig::paper(948.8, PseudoObs::Firmware));
+        assert_eq!(t.step(input(0.0, Some(&[-500.0]))).selected, Some(-320.0));
+        assert_eq!(t.step(input(0.0, Some(&[-500.0]))).selected, Some(-500.0));
+    }
+
+    #[test]
+    fn subject_right_of_centre_drives_camera_positive() {
+        // A box right of centre (pix < 0) means φ > θ: the reference and then the current go positive.
+        for cfg in [
+            TrackerConfig::paper(948.8, PseudoObs::Firmware),
+            TrackerConfig::best(948.8, 0.05, 19.5),
+        ] {
+            // Best holds still until a second detection has given the subject's rate.
+            let mut t = Tracker::new(cfg);
+            let mut out = t.step(input(0.0, Some(&[-200.0])));
+            for k in 1..10 {
+                let b: &[f64] = &[-260.0];
+                out = t.step(input(0.0, (k == 5).then_some(b)));
+            }
+            assert!(
+                out.reference > 0.05,
+                "{:?}: reference {}",
+                cfg.mode,
+                out.reference
+            );
+            assert!(out.control.current > 0.0, "{:?}", cfg.mode);
+        }
+    }
+
+    #[test]
+    fn encoder_history_interpolates() {
+        let mut t = Tracker::new(TrackerConfig::best(948.8, 0.05, 19.5));
+        for k in 0..10 {
+            t.step(input(k as f64 * 0.1, None));
+        }
+        // Now = 0.9; 0.03 s ago = 1.5 steps back = 0.9 − 0.15.
+        assert!((t.theta_at_lag(0.03, 0.9) - 0.75).abs() < 1e-12);
+    }
+}

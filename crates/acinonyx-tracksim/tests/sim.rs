@@ -1,0 +1,242 @@
+//! End-to-end tests of the simulator, CLI entry points and log tooling (short simulated durations).
+
+use acinonyx_track::ControllerMode;
+use acinonyx_tracksim::logs::{self, SyncOptions};
+use acinonyx_tracksim::metrics::summarise;
+use acinonyx_tracksim::sim::simulate;
+use acinonyx_tracksim::*;
+use clap::Parser;
+
+#[derive(Parser)]
+struct SimCli {
+    #[command(flatten)]
+    args: TrackSimArgs,
+}
+
+#[derive(Parser)]
+struct SweepCli {
+    #[command(flatten)]
+    args: TrackSweepArgs,
+}
+
+fn model() -> ModelArgs {
+    SimCli::parse_from(["x", "--out", "unused"]).args.model
+}
+
+#[test]
+fn run_writes_summary_trace_and_plots() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let cli = SimCli::parse_from([
+        "x",
+        "--scenario",
+        "cheetah-25ms-10m",
+        "--controller",
+        "best",
+        "--latency-ms",
+        "50",
+        "--miss-rate",
+        "0.3",
+        "--seed",
+        "3",
+        "--out",
+        out.to_str().unwrap(),
+        "--write-logs",
+    ]);
+    run(&cli.args).unwrap();
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    for key in [
+        "frames_in_view_rotating",
+        "frames_in_view_static",
+        "central20_fraction",
+        "rms_centring_px",
+        "saturation_fraction",
+        "plant_gain",
+    ] {
+        assert!(s[key].is_number(), "{key} missing: {s}");
+    }
+    assert_eq!(s["plant_gain"], 19.5);
+    assert_eq!(s["controller"], "best");
+    let trace = std::fs::read_to_string(out.join("trace.csv")).unwrap();
+    assert!(trace.lines().count() > 100 && !trace.contains("NaN"));
+    for png in ["histogram.png", "traces.png"] {
+        let b = std::fs::read(out.join(png)).unwrap();
+        assert_eq!(&b[1..4], b"PNG");
+    }
+    assert!(out.join("logs/1_encoder_vals-sim.txt").exists());
+}
+
+#[test]
+fn bad_options_are_errors() {
+    let m = model();
+    assert!(build_config(
+        "cheetah-25ms-10m",
+        ControllerMode::Paper,
+        100.0,
+        1.5,
+        1,
+        &m,
+        false
+    )
+    .is_err());
+    assert!(build_config("no-such", ControllerMode::Paper, 100.0, 0.1, 1, &m, false).is_err());
+    let bad = ModelArgs {
+        plant_gain: -1.0,
+        ..m
+    };
+    assert!(build_config(
+        "human-5ms-6m",
+        ControllerMode::Paper,
+        0.0,
+        0.0,
+        1,
+        &bad,
+        false
+    )
+    .is_err());
+}
+
+#[test]
+fn rotating_beats_static_and_best_beats_paper() {
+    let m = model();
+    let mut totals = [[0.0; 2]; 2];
+    for seed in 1..=4 {
+        for (k, mode) in [ControllerMode::Paper, ControllerMode::Best]
+            .into_iter()
+            .enumerate()
+        {
+            let cfg = build_config("cheetah-25ms-10m", mode, 100.0, 0.3, seed, &m, false).unwrap();
+            let s = summarise(&cfg, &simulate(&cfg));
+            assert!(
+                s.frames_in_view_rotating > s.frames_in_view_static,
+                "{mode:?} seed {seed}"
+            );
+            assert!(s.frames_in_view_rotating <= s.frames_in_view_ideal);
+            totals[k][0] += s.view_ratio.unwrap();
+            totals[k][1] += s.central20_fraction;
+        }
+    }
+    assert!(
+        totals[1][0] > totals[0][0],
+        "ratio best {:?} vs paper {:?}",
+        totals[1],
+        totals[0]
+    );
+    assert!(
+        totals[1][1] > totals[0][1],
+        "central best {:?} vs paper {:?}",
+        totals[1],
+        totals[0]
+    );
+}
+
+#[test]
+fn firmware_as_built_is_worse_than_paper_in_a_hold() {
+    // Subject walking slowly: the truncated gains (no velocity feedback) oscillate; float gains settle.
+    let m = model();
+    let mut sat = [0.0; 2];
+    for (k, mode) in [ControllerMode::Paper, ControllerMode::FirmwareAsBuilt]
+        .into_iter()
+        .enumerate()
+    {
+        let cfg = build_config("human-5ms-6m", mode, 50.0, 0.0, 1, &m, false).unwrap();
+        let s = summarise(&cfg, &simulate(&cfg));
+        sat[k] = s.rms_centring_px;
+    }
+    assert!(
+        sat[1] > sat[0],
+        "rms paper {} vs as-built {}",
+        sat[0],
+        sat[1]
+    );
+}
+
+#[test]
+fn static_camera_frames_match_geometry() {
+    // Static C920 at 10 m, 25 m/s: in view for 2·10·tan(34°)/25 = 0.54 s → 32–33 frames at 60 fps.
+    let cfg = build_config(
+        "cheetah-25ms-10m",
+        ControllerMode::Paper,
+        100.0,
+        0.0,
+        1,
+        &model(),
+        false,
+    )
+    .unwrap();
+    let s = summarise(&cfg, &simulate(&cfg));
+    let expect = 2.0 * 10.0 * (640.0f64 / acinonyx_track::F_WEBCAM_PX) / 25.0 * 60.0;
+    assert!(
+        (s.frames_in_view_static as f64 - expect).abs() <= 1.5,
+        "{} vs {expect}",
+        s.frames_in_view_static
+    );
+}
+
+#[test]
+fn logs_roundtrip_gives_per_frame_encoder_angle() {
+    let cfg = build_config(
+        "human-5ms-6m",
+        ControllerMode::Best,
+        50.0,
+        0.0,
+        2,
+        &model(),
+        true,
+    )
+    .unwrap();
+    let out = simulate(&cfg);
+    let l = out.logs.as_ref().unwrap();
+    let enc = logs::parse_encoder(&l.encoder.join("\n"), "enc").unwrap();
+    let frames = logs::parse_timestamps(&l.timestamps.join("\n"), "ts").unwrap();
+    let kf = logs::parse_kf(&l.kf.join("\n"), "kf").unwrap();
+    let yolo = logs::parse_yolo(&l.yolo.join("\n"), "yolo").unwrap();
+    assert_eq!(kf.len(), out.trace.len());
+    assert!(!yolo.is_empty());
+    let r = logs::sync_frames(&frames, &[5], &enc, SyncOptions::default()).unwrap();
+    assert_eq!(r.skipped, 1);
+    let mut worst = 0.0f64;
+    for fa in &r.frames {
+        let truth = out.frames[(fa.count - 1) as usize].theta;
+        // Published ticks are −1 × firmware count: the firmware-sign angle is the negation.
+        worst = worst.max((fa.theta_firmware - truth).abs());
+    }
+    // Encoder quantisation (61.6 µrad) plus interpolation over 5 ms of smooth motion.
+    assert!(worst < 5e-4, "worst sync error {worst} rad");
+    let nearest = logs::sync_frames(
+        &frames,
+        &[],
+        &enc,
+        SyncOptions {
+            interpolate: false,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(nearest.frames.len(), frames.len());
+}
+
+#[test]
+fn sweep_small_grid() {
+    let dir = tempfile::tempdir().unwrap();
+    let cli = SweepCli::parse_from([
+        "x",
+        "--out",
+        dir.path().to_str().unwrap(),
+        "--seeds",
+        "1",
+        "--scenarios",
+        "human-5ms-6m",
+        "--latencies-ms",
+        "0,100",
+        "--miss-rates",
+        "0.3",
+    ]);
+    run_sweep(&cli.args).unwrap();
+    let csv = std::fs::read_to_string(dir.path().join("sweep.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 3 * 2);
+    assert!(std::fs::read_to_string(dir.path().join("sweep.md"))
+        .unwrap()
+        .contains("| human-5ms-6m | best |"));
+}
