@@ -56,7 +56,7 @@ impl Default for Options {
         Options {
             likelihood_threshold: 0.5,
             loss: RedescendingLoss::default(),
-            solver: SolverOptions { max_iterations: 100, function_tolerance: 1e-8, ..Default::default() },
+            solver: SolverOptions { max_iterations: 100, function_tolerance: 1e-12, ..Default::default() },
         }
     }
 }
@@ -308,7 +308,7 @@ pub fn initialise(input: &Input, opts: &Options) -> Result<(Vec<Vec<f64>>, Optio
             }
         }
         add_model(&mut p, input, &blocks);
-        let s = p.solve(&SolverOptions { max_iterations: 60, function_tolerance: 1e-6, ..Default::default() });
+        let s = p.solve(&SolverOptions { max_iterations: 30, function_tolerance: 1e-4, ..Default::default() });
         let q = blocks.iter().map(|&b| p.block(b).to_vec()).collect();
         Ok((q, Some(s)))
     } else {

@@ -158,6 +158,15 @@ impl CostFunction for MarkerTargets {
     }
     fn evaluate(&self, params: &[&[f64]], r: &mut [f64], jac: Option<&mut [Vec<f64>]>) -> bool {
         let (l, p) = (self.skeleton.n_markers(), self.skeleton.n_coords());
+        let Some(j) = jac else {
+            let pos: Vec<[f64; 3]> = self.skeleton.markers(params[0]);
+            for (i, (m, x)) in self.targets.iter().enumerate() {
+                for k in 0..3 {
+                    r[3 * i + k] = (pos[*m][k] - x[k]) / self.scale;
+                }
+            }
+            return r.iter().all(|v| v.is_finite());
+        };
         let mut pos = vec![[0.0; 3]; l];
         let mut fk = vec![0.0; 3 * l * p];
         self.skeleton.markers_with_jacobian(params[0], &mut pos, &mut fk);
@@ -166,13 +175,11 @@ impl CostFunction for MarkerTargets {
                 r[3 * i + k] = (pos[*m][k] - x[k]) / self.scale;
             }
         }
-        if let Some(j) = jac {
-            let j = &mut j[0];
-            for (i, (m, _)) in self.targets.iter().enumerate() {
-                for k in 0..3 {
-                    for c in 0..p {
-                        j[(3 * i + k) * p + c] = fk[(3 * m + k) * p + c] / self.scale;
-                    }
+        let j = &mut j[0];
+        for (i, (m, _)) in self.targets.iter().enumerate() {
+            for k in 0..3 {
+                for c in 0..p {
+                    j[(3 * i + k) * p + c] = fk[(3 * m + k) * p + c] / self.scale;
                 }
             }
         }

@@ -226,6 +226,10 @@ pub fn cheetah_params(animal: &str) -> CheetahParams {
     }
 }
 
+/// A leg: thigh, calf and hock names, parent body, thigh origin in the parent frame, link parameters,
+/// and the (signed) coordinates of its three hinges.
+type LegSpec<'a> = (&'a str, &'a str, &'a str, &'a str, [f64; 3], [LinkParams; 3], [&'a str; 3]);
+
 /// Names of the 28 reduced coordinates of the 24-marker cheetah (columns of `dataset_full_pose.csv`).
 pub const CHEETAH24_COORDS: [&str; 28] = [
     "base_x", "base_y", "base_z", "base_phi", "base_theta", "base_psi", "bodyF_phi", "bodyF_theta", "bodyF_psi", "neck_phi", "neck_theta",
@@ -303,14 +307,14 @@ pub fn cheetah24(animal: &str) -> Skeleton {
         body("tail1", Some("tail0"), [p.tail0.length, 0.0, 0.0], ej(HookeYz, None, Some("-tail1_theta"), Some("-tail1_psi")), p.tail1, [p.tail1.length / 2.0, 0.0, 0.0], 0),
     ];
     // Legs: (thigh, calf, hock) names, parent body, thigh origin in the parent frame, parameters, coordinates.
-    let legs: [(&str, &str, &str, &str, [f64; 3], [LinkParams; 3], [&str; 3]); 4] = [
+    let legs: [LegSpec; 4] = [
         ("UFL", "LFL", "HFL", "bodyF", [-lf, -p.body_f.radius, 0.0], p.front, ["-ufl_theta", "-lfl_theta", "-hfl_theta"]),
         ("UFR", "LFR", "HFR", "bodyF", [-lf, p.body_f.radius, 0.0], p.front, ["-ufr_theta", "-lfr_theta", "-hfr_theta"]),
         ("UBL", "LBL", "HBL", "base", [lb / 2.0, -p.base.radius, 0.0], p.back, ["-ubl_theta", "-lbl_theta", "-hbl_theta"]),
         ("UBR", "LBR", "HBR", "base", [lb / 2.0, p.base.radius, 0.0], p.back, ["-ubr_theta", "-lbr_theta", "-hbr_theta"]),
     ];
     // Paper link order (the order of its 54 absolute coordinates): UFL LFL HFL UFR LFR HFR UBL LBL UBR LBR HBL HBR.
-    let leg_links = |(u, l, hk, parent, origin, q, c): (&str, &str, &str, &str, [f64; 3], [LinkParams; 3], [&str; 3])| {
+    let leg_links = |(u, l, hk, parent, origin, q, c): LegSpec| {
         [
             body(u, Some(parent), origin, ej(RevoluteY, None, Some(c[0]), None), q[0], [0.0, 0.0, -q[0].length / 2.0], 2),
             body(l, Some(u), [0.0, 0.0, -q[0].length], ej(RevoluteY, None, Some(c[1]), None), q[1], [0.0, 0.0, -q[1].length / 2.0], 2),

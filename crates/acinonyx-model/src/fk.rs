@@ -174,6 +174,9 @@ impl Skeleton {
         let p = self.n_coords();
         assert_eq!(pos.len(), self.n_markers());
         assert_eq!(jac.len(), 3 * self.n_markers() * p);
+        if self.spec.convention == crate::spec::Convention::Relative {
+            return self.jac_relative(q, pos, jac);
+        }
         macro_rules! fixed {
             ($($n:literal)*) => {
                 match p {
@@ -199,6 +202,66 @@ impl Skeleton {
                         jac[(3 * l + k) * p + j] = m[k].eps.0.as_ref().map_or(0.0, |e| e[j - block]);
                     }
                 }
+            }
+        }
+    }
+
+    /// Relative convention: every coordinate is an elementary rotation about a world axis ω through its
+    /// link's origin o (or a root translation), so ∂p/∂q = ±ω × (p − o) for every point p downstream.
+    fn jac_relative(&self, q: &[f64], pos: &mut [[f64; 3]], jac: &mut [f64]) {
+        let p = self.n_coords();
+        let n = self.links.len();
+        let mut rot_l: Vec<Mat3<f64>> = Vec::with_capacity(n);
+        let mut org: Vec<[f64; 3]> = Vec::with_capacity(n);
+        // Per link: (coordinate, sign, world axis) of its own joint rotations.
+        let mut axes: Vec<Vec<(usize, f64, [f64; 3])>> = Vec::with_capacity(n);
+        for link in &self.links {
+            let mut r = match link.parent {
+                Some(pi) => rot_l[pi],
+                None => [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            };
+            let mut own = vec![];
+            if let Joint::Relative(rots) = &link.joint {
+                for &(axis, cr) in rots {
+                    let k = match axis {
+                        Axis::X => 0,
+                        Axis::Y => 1,
+                        Axis::Z => 2,
+                    };
+                    own.push((cr.index, cr.sign, [r[0][k], r[1][k], r[2][k]]));
+                    r = matmul(&r, &rot(axis, q[cr.index] * cr.sign));
+                }
+            }
+            let o = match link.parent {
+                None => {
+                    let rp = link.position.expect("validated root position");
+                    add3([q[rp[0].index] * rp[0].sign, q[rp[1].index] * rp[1].sign, q[rp[2].index] * rp[2].sign], link.origin)
+                }
+                Some(pi) => add3(org[pi], matvec_f(&rot_l[pi], &link.origin)),
+            };
+            rot_l.push(r);
+            org.push(o);
+            axes.push(own);
+        }
+        jac.fill(0.0);
+        let root = self.links[0].position.expect("validated root position");
+        for (l, m) in self.markers.iter().enumerate() {
+            let x = add3(org[m.link], matvec_f(&rot_l[m.link], &m.offset));
+            pos[l] = x;
+            for (k, rp) in root.iter().enumerate() {
+                jac[(3 * l + k) * p + rp.index] = rp.sign;
+            }
+            let mut li = Some(m.link);
+            while let Some(i) = li {
+                let o = org[i];
+                let d = [x[0] - o[0], x[1] - o[1], x[2] - o[2]];
+                for &(c, s, w) in &axes[i] {
+                    let cr = [w[1] * d[2] - w[2] * d[1], w[2] * d[0] - w[0] * d[2], w[0] * d[1] - w[1] * d[0]];
+                    for k in 0..3 {
+                        jac[(3 * l + k) * p + c] += s * cr[k];
+                    }
+                }
+                li = self.links[i].parent;
             }
         }
     }

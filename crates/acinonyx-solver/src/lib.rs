@@ -19,10 +19,10 @@
 //! step is accepted on the true objective (trust-region ratio), so the robust weights never make the
 //! solver accept an increase. Assembly is sequential and ordered, so results are bit-identical run to run.
 
-use faer::linalg::solvers::Solve;
-use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, SymmetricOrdering};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
-use faer::{MatMut, Side};
+use faer::{Conj, MatMut, MatRef, Par, Side};
 use std::collections::BTreeSet;
 use std::sync::Arc;
 use std::time::Instant;
@@ -78,15 +78,21 @@ impl Default for RedescendingLoss {
     }
 }
 
-fn sigmoid(x: f64) -> f64 {
-    1.0 / (1.0 + (-x).exp())
-}
-
 impl RedescendingLoss {
     /// ρ(e) and dρ/de for e = |r| ≥ 0.
     pub fn rho_e(&self, e: f64) -> (f64, f64) {
         let (a, b, c) = (self.a, self.b, self.c);
-        let (sa, sb, sc) = (sigmoid(e - a), sigmoid(e - b), sigmoid(e - c));
+        // S(e − k) = 1/(1 + e^{k−e}); one exponential serves all three sigmoids.
+        let x = (-e).exp();
+        let sig = |k: f64| {
+            let z = k.exp() * x;
+            if z.is_finite() {
+                1.0 / (1.0 + z)
+            } else {
+                0.0
+            }
+        };
+        let (sa, sb, sc) = (sig(a), sig(b), sig(c));
         let (dsa, dsb, dsc) = (sa * (1.0 - sa), sb * (1.0 - sb), sc * (1.0 - sc));
         let quad = e * e / 2.0;
         let lin = a * e - a * a / 2.0;
@@ -113,8 +119,7 @@ impl LossFunction for RedescendingLoss {
         // ρ(s) = ρ_e(√s): ρ′(s) = ρ_e′(e)/(2e). Near 0 the cusp makes this unbounded; the gradient uses
         // ρ_e′(e)·sign(r) (bounded), the curvature weight uses the value at e = 0.5 for smaller e.
         let d_rho = if e > 1e-12 { de / (2.0 * e) } else { 0.0 };
-        let ew = e.max(0.5);
-        let weight = (self.rho_e(ew).1 / (2.0 * ew)).max(0.0);
+        let weight = if e >= 0.5 { d_rho.max(0.0) } else { (self.rho_e(0.5).1 / 1.0).max(0.0) };
         LossValue { rho, d_rho, weight }
     }
 }
@@ -158,6 +163,7 @@ pub struct Problem {
     blocks: Vec<ParameterBlock>,
     residuals: Vec<ResidualBlock>,
     terms: Vec<String>,
+    threads: usize,
 }
 
 impl Default for Problem {
@@ -247,7 +253,7 @@ pub struct Summary {
     pub num_parameters: usize,
     /// Number of scalar residuals.
     pub num_residuals: usize,
-    /// Non-zeros of the upper triangle of the normal matrix.
+    /// Non-zeros of the lower triangle of the normal matrix.
     pub normal_nonzeros: usize,
     /// Per-iteration log.
     pub log: Vec<IterationInfo>,
@@ -256,7 +262,13 @@ pub struct Summary {
 impl Problem {
     /// An empty problem.
     pub fn new() -> Self {
-        Problem { x: vec![], lower: vec![], upper: vec![], blocks: vec![], residuals: vec![], terms: vec![] }
+        Problem { x: vec![], lower: vec![], upper: vec![], blocks: vec![], residuals: vec![], terms: vec![], threads: default_threads() }
+    }
+
+    /// Number of threads that evaluate residual blocks (default: available cores, at most 8). Results do
+    /// not depend on it.
+    pub fn set_threads(&mut self, threads: usize) {
+        self.threads = threads.max(1);
     }
 
     /// Add a parameter block with initial values; returns its index.
@@ -315,12 +327,10 @@ impl Problem {
 
     /// Objective and per-term reported costs at `x`; None outside the domain.
     pub fn evaluate_cost(&self, x: &[f64]) -> Option<(f64, Vec<f64>)> {
-        let mut total = 0.0;
-        let mut terms = vec![0.0; self.terms.len()];
-        let mut r = Vec::new();
-        for rb in &self.residuals {
+        let per_block = par_map(self.residuals.len(), self.threads, |k| {
+            let rb = &self.residuals[k];
             let p = self.params_of(x, rb);
-            r.resize(rb.cost.num_residuals(), 0.0);
+            let mut r = vec![0.0; rb.cost.num_residuals()];
             if !rb.cost.evaluate(&p, &mut r, None) {
                 return None;
             }
@@ -328,27 +338,30 @@ impl Problem {
                 Some(l) => r.iter().map(|v| l.evaluate(v * v).rho).sum(),
                 None => r.iter().map(|v| v * v).sum(),
             };
-            if !c.is_finite() {
-                return None;
-            }
+            c.is_finite().then(|| (c, rb.cost.reported_cost(&p).unwrap_or(c)))
+        });
+        let mut total = 0.0;
+        let mut terms = vec![0.0; self.terms.len()];
+        for (rb, v) in self.residuals.iter().zip(per_block) {
+            let (c, reported) = v?;
             total += c;
-            terms[rb.term] += rb.cost.reported_cost(&p).unwrap_or(c);
+            terms[rb.term] += reported;
         }
         Some((total, terms))
     }
 
-    /// Sparsity pattern of the upper triangle at block level → scalar CSC, plus per block pair the
+    /// Sparsity pattern of the lower triangle at block level → scalar CSC, plus per block pair the
     /// position of each column's first row of that block.
     fn pattern(&self) -> Pattern {
         let nb = self.blocks.len();
-        let mut pairs: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); nb]; // column block → row blocks (≤)
+        let mut pairs: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); nb]; // column block → row blocks (≥)
         for (b, set) in pairs.iter_mut().enumerate() {
             set.insert(b);
         }
         for rb in &self.residuals {
             for &i in &rb.blocks {
                 for &j in &rb.blocks {
-                    if i <= j {
+                    if i >= j {
                         pairs[j].insert(i);
                     }
                 }
@@ -366,8 +379,8 @@ impl Problem {
                 for (i, starts) in per_row_block.iter_mut() {
                     let bi = &self.blocks[*i];
                     starts.push(row_idx.len());
-                    let rows = if *i == j { cc + 1 } else { bi.size };
-                    row_idx.extend(bi.offset..bi.offset + rows);
+                    let first = if *i == j { cc } else { 0 };
+                    row_idx.extend(bi.offset + first..bi.offset + bi.size);
                 }
                 col_ptr.push(row_idx.len());
             }
@@ -407,14 +420,23 @@ impl Problem {
         };
         summary.initial_cost = cost;
         let symbolic = SymbolicSparseColMat::<usize>::new_checked(n, n, pat.col_ptr.clone(), None, pat.row_idx.clone());
-        let sym_llt = SymbolicLlt::try_new(symbolic.as_ref(), Side::Upper).expect("symbolic Cholesky of a valid pattern");
+        // Frames are ordered in time, so the natural order of the block-banded matrix has no fill-in
+        // beyond the band: no reordering.
+        let sym_llt = factorize_symbolic_cholesky(symbolic.as_ref(), Side::Lower, SymmetricOrdering::Amd, Default::default())
+            .expect("symbolic Cholesky of a valid pattern");
+        let mut l_values = vec![0.0; sym_llt.len_val()];
+        let mut scratch = MemBuffer::new(StackReq::any_of(&[
+            sym_llt.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
+            sym_llt.solve_in_place_scratch::<f64>(1, Par::Seq),
+        ]));
         let mut h = vec![0.0; nnz];
         let mut g = vec![0.0; n];
         let mut lambda = opts.initial_damping;
+        let mut nu = 2.0f64;
         let mut need_linearise = true;
         let mut diag_pos = vec![0usize; n];
         for (c, d) in diag_pos.iter_mut().enumerate() {
-            *d = pat.col_ptr[c + 1] - 1; // the diagonal is the last row of each column (upper triangle)
+            *d = pat.col_ptr[c]; // the diagonal is the first row of each column (lower triangle)
         }
         let mut termination = Termination::MaxIterations;
         let mut hd = vec![0.0; nnz];
@@ -453,10 +475,18 @@ impl Problem {
                 }
             }
             let mat = SparseColMatRef::new(symbolic.as_ref(), &hd);
-            let step = match Llt::try_new_with_symbolic(sym_llt.clone(), mat, Side::Upper) {
+            let step = match sym_llt.factorize_numeric_llt::<f64>(
+                &mut l_values,
+                mat,
+                Side::Lower,
+                Default::default(),
+                Par::Seq,
+                MemStack::new(&mut scratch),
+                Default::default(),
+            ) {
                 Ok(llt) => {
                     let mut d = rhs.clone();
-                    llt.solve_in_place(MatMut::from_column_major_slice_mut(&mut d, n, 1));
+                    llt.solve_in_place_with_conj(Conj::No, MatMut::from_column_major_slice_mut(&mut d, n, 1), Par::Seq, MemStack::new(&mut scratch));
                     Some(d)
                 }
                 Err(_) => None,
@@ -475,7 +505,7 @@ impl Problem {
             let step_norm = step.iter().map(|v| v * v).sum::<f64>().sqrt();
             let x_norm = self.x.iter().map(|v| v * v).sum::<f64>().sqrt();
             // Predicted decrease of the quadratic model gᵀs + ½ sᵀHs.
-            let hs = sym_upper_matvec(&pat, &h, &step);
+            let hs = sym_lower_matvec(&pat, &h, &step);
             let predicted = -(dot(&g, &step) + 0.5 * dot(&step, &hs));
             let new_cost = self.evaluate_cost(&trial).map(|c| c.0);
             let accepted = match new_cost {
@@ -486,14 +516,17 @@ impl Problem {
                     cost = c;
                     need_linearise = true;
                     summary.accepted_steps += 1;
-                    lambda = if ratio > 0.75 { (lambda / 3.0).max(1e-12) } else if ratio < 0.25 { lambda * 2.0 } else { lambda };
+                    // Nielsen's update: shrink smoothly with the gain ratio, reset the growth factor.
+                    lambda = (lambda * (1.0f64 / 3.0).max(1.0 - (2.0 * ratio - 1.0).powi(3))).max(1e-12);
+                    nu = 2.0;
                     if rel < opts.function_tolerance {
                         termination = Termination::FunctionTolerance;
                     }
                     true
                 }
                 _ => {
-                    lambda *= 4.0;
+                    lambda *= nu;
+                    nu *= 2.0;
                     false
                 }
             };
@@ -520,26 +553,27 @@ impl Problem {
         summary
     }
 
-    /// Gradient g and Gauss–Newton matrix H (upper triangle, pattern order) at the current point.
+    /// Gradient g and Gauss–Newton matrix H (lower triangle, pattern order) at the current point.
     fn linearise(&self, pat: &Pattern, h: &mut [f64], g: &mut [f64]) {
         h.fill(0.0);
         g.fill(0.0);
-        let mut r = Vec::new();
-        let mut jac: Vec<Vec<f64>> = Vec::new();
-        let mut w = Vec::new();
-        let mut wg = Vec::new();
-        for rb in &self.residuals {
+        let evaluated = par_map(self.residuals.len(), self.threads, |k| {
+            let rb = &self.residuals[k];
             let m = rb.cost.num_residuals();
             let p = self.params_of(&self.x, rb);
-            r.resize(m, 0.0);
-            jac.resize(rb.blocks.len(), Vec::new());
-            for (k, &b) in rb.blocks.iter().enumerate() {
-                jac[k].clear();
-                jac[k].resize(m * self.blocks[b].size, 0.0);
-            }
-            if !rb.cost.evaluate(&p, &mut r, Some(&mut jac[..rb.blocks.len()])) {
+            let mut r = vec![0.0; m];
+            let mut jac: Vec<Vec<f64>> = rb.blocks.iter().map(|&b| vec![0.0; m * self.blocks[b].size]).collect();
+            rb.cost.evaluate(&p, &mut r, Some(&mut jac)).then_some((r, jac))
+        });
+        let mut w = Vec::new();
+        let mut wg = Vec::new();
+        let mut wj: Vec<f64> = Vec::new();
+        let mut prod: Vec<f64> = Vec::new();
+        for (rb, ev) in self.residuals.iter().zip(evaluated) {
+            let Some((r, jac)) = ev else {
                 continue; // cannot happen at an accepted point; skip defensively
-            }
+            };
+            let m = r.len();
             // Per residual: gradient weight 2ρ′ and curvature weight 2w.
             w.clear();
             wg.clear();
@@ -567,31 +601,55 @@ impl Problem {
                         }
                     }
                 }
+                // H_ab += J_aᵀ diag(w) J_b, by a dense product, scattered into the lower triangle.
                 for (b, &bb) in rb.blocks.iter().enumerate() {
-                    if ba > bb {
+                    if ba < bb {
                         continue;
                     }
                     let pb = &self.blocks[bb];
-                    let jb = &jac[b];
+                    wj.clear();
+                    for i in 0..m {
+                        let wi = w[i];
+                        wj.extend(jac[b][i * pb.size..(i + 1) * pb.size].iter().map(|v| v * wi));
+                    }
+                    let ja_m = MatRef::from_row_major_slice(ja, m, pa.size);
+                    let wjb = MatRef::from_row_major_slice(&wj, m, pb.size);
+                    prod.resize(pa.size * pb.size, 0.0);
+                    let mut pm = MatMut::from_column_major_slice_mut(&mut prod, pa.size, pb.size);
+                    faer::linalg::matmul::matmul(pm.as_mut(), faer::Accum::Replace, ja_m.transpose(), wjb, 1.0, Par::Seq);
                     let starts = &pat.start[bb].iter().find(|(i, _)| *i == ba).expect("pattern covers every pair").1;
                     for cc in 0..pb.size {
-                        let base = starts[cc];
-                        let rows = if ba == bb { cc + 1 } else { pa.size };
-                        for i in 0..m {
-                            let f = w[i] * jb[i * pb.size + cc];
-                            if f == 0.0 {
-                                continue;
-                            }
-                            let ra = &ja[i * pa.size..i * pa.size + rows];
-                            for (rr, v) in ra.iter().enumerate() {
-                                h[base + rr] += f * v;
-                            }
+                        let first = if ba == bb { cc } else { 0 };
+                        let dst = &mut h[starts[cc]..starts[cc] + pa.size - first];
+                        for (d, v) in dst.iter_mut().zip(&prod[cc * pa.size + first..(cc + 1) * pa.size]) {
+                            *d += v;
                         }
                     }
                 }
             }
         }
     }
+}
+
+/// Run `f` on every residual block, in parallel over up to `threads` threads, returning results in block
+/// order (so everything downstream is summed in a fixed order and stays bit-identical).
+fn par_map<T: Send>(n: usize, threads: usize, f: impl Fn(usize) -> T + Sync) -> Vec<T> {
+    let threads = threads.clamp(1, n.max(1));
+    if threads == 1 {
+        return (0..n).map(f).collect();
+    }
+    let chunk = n.div_ceil(threads);
+    let f = &f;
+    std::thread::scope(|s| {
+        let handles: Vec<_> = (0..threads)
+            .map(|t| s.spawn(move || (t * chunk..((t + 1) * chunk).min(n)).map(f).collect::<Vec<T>>()))
+            .collect();
+        handles.into_iter().flat_map(|h| h.join().expect("residual evaluation thread panicked")).collect()
+    })
+}
+
+fn default_threads() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get()).min(8)
 }
 
 struct Pattern {
@@ -604,7 +662,7 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
-fn sym_upper_matvec(pat: &Pattern, h: &[f64], x: &[f64]) -> Vec<f64> {
+fn sym_lower_matvec(pat: &Pattern, h: &[f64], x: &[f64]) -> Vec<f64> {
     let n = x.len();
     let mut y = vec![0.0; n];
     for j in 0..n {

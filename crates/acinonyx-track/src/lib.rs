@@ -23,15 +23,19 @@
 //!   (k_Pos 6.0918, k_Vel 0.9208, k_Int 14.6307), reference r = φ̂ entering only through the integrator.
 //! * `FirmwareAsBuilt`: the same with the gains truncated to `int` as the public firmware compiles them
 //!   (6 / 0 / 14: no velocity feedback; unstable for an undamped inertia).
-//! * `Best`: a latency-aware estimator (each detection is an absolute azimuth measurement at capture time,
-//!   using the encoder history; second-order constant-acceleration model) and a tracking controller
-//!   `i = k_Int·∫e + k_Pos·e + k_Vel·(φ̂̇ − θ̇) + φ̂̈/b̂` with the same gains and anti-windup.
+//! * `Best`: the EKF tracks the motor only; the subject is estimated by a straight-line filter on
+//!   u = tan φ ([`line::LineFilter`], exact for a constant-velocity pass, bearing-only) fed with each
+//!   detection as an absolute azimuth at capture time (encoder history, latency + message age). The
+//!   camera slews from the first detection using an inward motion prior, tentative tracks are confirmed
+//!   or dropped (false positives), and a proximate-time-optimal law tracks φ̂ with rate and acceleration
+//!   feed-forward, braking in time for the ±60° travel limit.
 //!
 //! The dropout pseudo-observation exists in two readings ([`PseudoObs`]): the firmware's (φ observed equal
 //! to θ̂ for 10 steps, then freeze) and the paper's (encoder-only, then φ ~ N(0, (π/4)²)).
 
 pub mod control;
 pub mod ekf;
+pub mod line;
 pub mod tracker;
 
 pub use control::{

@@ -2,6 +2,7 @@
 
 use crate::control::{ControlOutput, Feedforward, FsfController, FsfGains, PtosParams};
 use crate::ekf::{white_jerk_q, Ekf, EkfParams, Vec6, PHI, PHI_D, PHI_DD, THETA};
+use crate::line::LineFilter;
 use libm::atan;
 
 /// Which controller/estimator combination runs.
@@ -11,8 +12,9 @@ pub enum ControllerMode {
     Paper,
     /// As compiled from the public firmware: gains truncated to integers (no velocity feedback).
     FirmwareAsBuilt,
-    /// Latency-compensated estimator (delayed azimuth update, second-order model) and a tracking
-    /// controller with rate/acceleration feed-forward of the estimated subject motion.
+    /// Latency-compensated straight-line subject filter, acquisition on the first detection with an
+    /// inward motion prior and false-positive recovery, and a time-optimal-style tracking controller with
+    /// rate/acceleration feed-forward of the estimated subject motion.
     Best,
 }
 
@@ -114,12 +116,46 @@ pub struct TrackerConfig {
     /// `Best`: detections needed before the association gate applies; the gate is also lifted after
     /// `lost_steps` steps without a detection so a diverged estimate can be recovered.
     pub gate_after: u32,
+    /// `Best`: detections needed before the camera starts to follow the estimate (1 = slew on the first
+    /// detection using the entry-rate prior; 2 = wait until a second detection has measured the rate).
+    pub track_after: u32,
+    /// `Best`: a track is tentative until this many detections; while tentative a detection farther than
+    /// `confirm_gate_px` from the prediction re-initialises the track on it, and the track is dropped
+    /// (camera back to home) after `tentative_steps` steps without a confirming detection. This is how a
+    /// slew started by a lone false positive is undone.
+    pub confirm_after: u32,
+    /// `Best`: association gate (px) while the track is tentative (an upper bound on the next gate).
+    pub confirm_gate_px: f64,
+    /// `Best`: fastest plausible subject azimuth rate (rad/s). While tentative, a box is taken as the same
+    /// subject if the rate it implies with the acquiring detection is below this; otherwise it
+    /// re-initialises the track.
+    pub max_rate: f64,
+    /// `Best`: a confirmed track whose gate rejects this many detector messages in a row is replaced by
+    /// a new track on the latest one.
+    pub swap_after: u32,
+    /// `Best`: steps without detection after which a tentative track is dropped.
+    pub tentative_steps: u32,
+    /// `Best`: estimate the subject with the straight-line filter on u = tan φ ([`LineFilter`]) instead of
+    /// the constant-acceleration azimuth states of the EKF (the EKF then only tracks the motor).
+    pub line_model: bool,
+    /// `Best`: white-jerk spectral density of the line filter (s⁻⁵).
+    pub line_q: f64,
+    /// `Best`: initial standard deviation of ü in the line filter (s⁻²).
+    pub line_sd_acc: f64,
+    /// `Best` with `line_model`: the association gate is also limited to `gate_sigma` predicted standard
+    /// deviations of the box position plus `gate_margin_px` (unmodelled timing); the smaller gate wins.
+    pub gate_sigma: f64,
+    /// `Best`: margin added to the σ-gate (px).
+    pub gate_margin_px: f64,
     /// `Best`: parameters of the proximate-time-optimal tracking law.
     pub ptos: PtosParams,
     /// `Best`: standard deviation of the detection age around `detection_lag` (s). The Int16 message has
     /// no stamp and is polled at 50 Hz, so the age is uncertain by ±dt/2 plus latency jitter; the azimuth
     /// measurement variance grows by (σ_t·(φ̂̇ − θ̇))².
     pub timing_sigma: f64,
+    /// `Best`: the same when the message arrival is stamped ([`StepInput::message_age`]): only the
+    /// detector's own latency jitter remains (s).
+    pub timing_sigma_stamped: f64,
 }
 
 impl TrackerConfig {
@@ -142,8 +178,20 @@ impl TrackerConfig {
             plant_gain: 19.5,
             entry_rate: 0.0,
             gate_after: 0,
+            track_after: 1,
+            line_model: false,
+            line_q: 0.0,
+            line_sd_acc: 0.0,
+            gate_sigma: f64::INFINITY,
+            gate_margin_px: 0.0,
+            confirm_after: 0,
+            confirm_gate_px: f64::INFINITY,
+            max_rate: f64::INFINITY,
+            swap_after: u32::MAX,
+            tentative_steps: u32::MAX,
             ptos: PtosParams::default(),
             timing_sigma: 0.0,
+            timing_sigma_stamped: 0.0,
         }
     }
 
@@ -174,9 +222,20 @@ impl TrackerConfig {
         Self {
             mode: ControllerMode::Best,
             gains: FsfGains::triple_pole(BEST_POLE, plant_gain),
-            entry_rate: 1.0,
             gate_after: 3,
+            entry_rate: 2.0,
+            confirm_after: 2,
+            confirm_gate_px: 640.0,
+            max_rate: 4.0,
+            swap_after: 2,
+            tentative_steps: 15,
+            line_model: true,
+            line_q: BEST_LINE_Q,
+            line_sd_acc: BEST_LINE_SD_ACC,
+            gate_sigma: 4.0,
+            gate_margin_px: 40.0,
             timing_sigma: 0.0065,
+            timing_sigma_stamped: 0.003,
             association: Association::NearestPrevious,
             gate_px: 400.0,
             clamp_pix: false,
@@ -196,6 +255,12 @@ pub const BEST_Q_THETA: f64 = 10.0;
 /// White-jerk spectral density of the subject azimuth in the `Best` filter (rad² s⁻⁵).
 pub const BEST_Q_PHI: f64 = 100.0;
 
+/// White-jerk spectral density of the `Best` line filter on u = tan φ (s⁻⁵).
+pub const BEST_LINE_Q: f64 = 2.0;
+
+/// Initial standard deviation of ü in the `Best` line filter (s⁻²).
+pub const BEST_LINE_SD_ACC: f64 = 5.0;
+
 /// Sensor inputs of one 50 Hz step.
 #[derive(Clone, Copy, Debug)]
 pub struct StepInput<'a> {
@@ -206,6 +271,10 @@ pub struct StepInput<'a> {
     /// Boxes of a detection message that arrived since the last step (each `640 − c_x`, px);
     /// `None` when no message arrived (the detector publishes nothing without a box).
     pub boxes: Option<&'a [f64]>,
+    /// Time since that message arrived (s), if the microcontroller stamps arrivals with its own clock
+    /// in the receive callback (the public firmware does not: `None`). `Best` then uses
+    /// latency + age instead of latency + dt/2 as the detection's age.
+    pub message_age: Option<f64>,
 }
 
 /// What the filter did on a step.
@@ -254,6 +323,16 @@ pub struct StepOutput {
     pub selected: Option<f64>,
 }
 
+/// Why `Best` re-initialises its track on a box.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Reinit {
+    No,
+    /// A tentative track was contradicted: the new box is treated as an entering subject.
+    Entry,
+    /// A confirmed track was contradicted repeatedly: restart without a rate prior.
+    Swap,
+}
+
 /// Length of the encoder history (steps) used to look up the camera angle at capture time.
 pub const HISTORY: usize = 32;
 
@@ -266,7 +345,12 @@ pub struct Tracker {
     pub ekf: Ekf,
     /// Controller.
     pub ctrl: FsfController,
+    /// Straight-line subject filter (`Best` with `line_model`).
+    pub line: LineFilter,
     started: bool,
+    /// Azimuth at capture of the detection that (re-)acquired the track, and the step it was used on.
+    first: (f64, u32),
+    rejected: u32,
     missed: u32,
     detections: u32,
     reference: f64,
@@ -282,7 +366,10 @@ impl Tracker {
             cfg,
             ekf: Ekf::new(cfg.ekf),
             ctrl: FsfController::new(cfg.gains, cfg.current_limit, cfg.ekf.dt),
+            line: LineFilter::new(0.0, 0.0, 1.0, 1.0, 1.0),
             started: false,
+            first: (0.0, 0),
+            rejected: 0,
             missed: 0,
             detections: 0,
             reference: 0.0,
@@ -319,30 +406,84 @@ impl Tracker {
 
         let cfg = self.cfg;
         let f = cfg.ekf.f_px;
-        let predicted =
-            if self.started && self.detections >= cfg.gate_after && self.missed < cfg.lost_steps {
-                let lag = cfg.detection_lag;
-                let theta_cap = self.theta_at_lag(lag, input.theta_enc);
+        let tentative =
+            cfg.mode == ControllerMode::Best && self.started && self.detections < cfg.confirm_after;
+        let (lag, timing_sigma) = match input.message_age {
+            Some(age) => (
+                cfg.detection_lag - 0.5 * cfg.ekf.dt + age.max(0.0),
+                cfg.timing_sigma_stamped,
+            ),
+            None => (cfg.detection_lag, cfg.timing_sigma),
+        };
+        let theta_cap = self.theta_at_lag(lag, input.theta_enc);
+        let mut gate = if tentative {
+            cfg.confirm_gate_px
+        } else {
+            cfg.gate_px
+        };
+        let use_line = cfg.mode == ControllerMode::Best && cfg.line_model;
+        let predicted = if self.started
+            && (tentative || self.detections >= cfg.gate_after)
+            && self.missed < cfg.lost_steps
+        {
+            if use_line && tentative {
+                let (p, g) = self.window(self.first, theta_cap);
+                gate = gate.min(g);
+                Some(p)
+            } else if use_line {
+                // The line filter has not been propagated to this step yet: capture was lag − dt ago.
+                let (phi_c, var_phi) = self.line.predict_capture(lag - cfg.ekf.dt);
+                let c = libm::cos(theta_cap - phi_c);
+                let sd_px = f * libm::sqrt(var_phi + cfg.r_azimuth) / (c * c);
+                gate = gate.min(cfg.gate_sigma * sd_px + cfg.gate_margin_px);
+                Some(f * libm::tan(theta_cap - phi_c))
+            } else {
                 let x = &self.ekf.x;
                 let phi_cap = x[PHI] - lag * x[PHI_D] + 0.5 * lag * lag * x[PHI_DD];
                 Some(f * libm::tan(theta_cap - phi_cap))
-            } else {
-                None
-            };
-        let selected = input
-            .boxes
-            .and_then(|b| associate(b, cfg.association, predicted, cfg.gate_px))
-            .map(|p| {
-                if cfg.clamp_pix {
-                    let l = if self.started { 640.0 } else { 320.0 };
-                    p.clamp(-l, l)
-                } else {
-                    p
+            }
+        } else {
+            None
+        };
+        let mut reinit = Reinit::No;
+        let swap = cfg.mode == ControllerMode::Best && self.rejected + 1 >= cfg.swap_after;
+        let selected = input.boxes.and_then(|b| {
+            associate(b, cfg.association, predicted, gate).or_else(|| {
+                if b.is_empty() || cfg.mode != ControllerMode::Best {
+                    return None;
                 }
-            });
+                // A tentative track that is contradicted restarts on the new box; so does a confirmed
+                // one contradicted by `swap_after` messages in a row (it was locked on a false positive).
+                if tentative || swap {
+                    reinit = if tentative {
+                        Reinit::Entry
+                    } else {
+                        Reinit::Swap
+                    };
+                    associate(b, Association::NearestCentre, None, f64::INFINITY)
+                } else {
+                    self.rejected += 1;
+                    None
+                }
+            })
+        });
+        if selected.is_some() {
+            self.rejected = 0;
+        }
+        let selected = selected.map(|p| {
+            if cfg.clamp_pix {
+                let l = if self.started { 640.0 } else { 320.0 };
+                p.clamp(-l, l)
+            } else {
+                p
+            }
+        });
 
         let update = match cfg.mode {
-            ControllerMode::Best => self.filter_best(input.theta_enc, input.theta_dot, selected),
+            ControllerMode::Best => {
+                let timing = (lag, timing_sigma);
+                self.filter_best(input.theta_enc, input.theta_dot, selected, reinit, timing)
+            }
             _ => self.filter_rig(input.theta_enc, selected),
         };
         if update == UpdateKind::Detection {
@@ -352,10 +493,16 @@ impl Tracker {
         let l = cfg.angle_limit;
         let control = match cfg.mode {
             ControllerMode::Best => {
-                // Hold still until two detections have given the subject's rate: moving on the first
-                // one alone would chase a stale position.
-                let settled = self.detections >= 2;
-                let r = if settled { x[PHI] } else { input.theta_enc };
+                // Follow from `track_after` detections on (1: the first one plus the entry-rate prior).
+                let settled = self.started && self.detections >= cfg.track_after;
+                // Not (or no longer) tracking: back to the home direction, where subjects are acquired.
+                let r = if settled {
+                    x[PHI]
+                } else if self.started {
+                    input.theta_enc
+                } else {
+                    0.0
+                };
                 let clamped = r.abs() >= l;
                 self.reference = r.clamp(-l, l);
                 let ff = if clamped || !settled {
@@ -441,17 +588,36 @@ impl Tracker {
         }
     }
 
-    fn filter_best(&mut self, theta_enc: f64, theta_dot: f64, pix: Option<f64>) -> UpdateKind {
-        let lag = self.cfg.detection_lag;
+    fn filter_best(
+        &mut self,
+        theta_enc: f64,
+        theta_dot: f64,
+        pix: Option<f64>,
+        reinit: Reinit,
+        (lag, timing_sigma): (f64, f64),
+    ) -> UpdateKind {
         if let Some(p) = pix {
             let theta_cap = self.theta_at_lag(lag, theta_enc);
             let phi_cap = theta_cap - atan(p / self.cfg.ekf.f_px);
             // (Re-)acquire on the first detection and after a long gap (e.g. after a lone false positive).
-            if !self.started || self.missed > 2 * self.cfg.lost_steps {
+            let acquire =
+                !self.started || reinit != Reinit::No || self.missed > 2 * self.cfg.lost_steps;
+            if acquire {
+                // A confirmed track lost for a while keeps its rate (bounded); a new one gets the prior.
+                let lost_confirmed = self.started
+                    && reinit == Reinit::No
+                    && self.cfg.line_model
+                    && self.detections >= self.cfg.confirm_after;
+                let old_rate = self.ekf.x[PHI_D];
                 self.detections = 0;
                 // Initialise at the first detection instead of pulling from a guess; a subject first seen
                 // more than 64 px off centre is entering the view from that side, i.e. moving towards the centre.
-                let rate = if libm::fabs(p) > 0.05 * crate::IMAGE_WIDTH_PX {
+                let rate = if lost_confirmed {
+                    old_rate.clamp(-self.cfg.max_rate, self.cfg.max_rate)
+                } else if reinit == Reinit::Swap {
+                    // Mid-pass: the side of the image says nothing about the direction of motion.
+                    0.0
+                } else if libm::fabs(p) > 0.05 * crate::IMAGE_WIDTH_PX {
                     self.cfg.entry_rate * libm::copysign(1.0, p)
                 } else {
                     0.0
@@ -462,25 +628,78 @@ impl Tracker {
                 self.ekf.x[PHI] = phi_cap + lag * rate;
                 self.ekf.x[THETA] = theta_enc;
                 self.started = true;
+                let (sd_phi, sd_rate, sd_acc) = self.line_sd();
+                // The detection fixes the azimuth at capture time, not now: start there and propagate
+                // over the lag so that the covariance carries the rate uncertainty into u(now).
+                self.line = LineFilter::new(phi_cap, rate, sd_phi, sd_rate, sd_acc);
+                self.first = (phi_cap, self.steps);
+                self.line.predict(lag, 0.0);
             }
             self.ekf.predict();
-            let rel = (self.ekf.x[PHI_D] - theta_dot) * self.cfg.timing_sigma;
-            self.ekf.update_delayed_azimuth(
-                theta_enc,
-                phi_cap,
-                lag,
-                self.cfg.r_azimuth + rel * rel,
-            );
+            let rel = (self.ekf.x[PHI_D] - theta_dot) * timing_sigma;
+            let r_phi = self.cfg.r_azimuth + rel * rel;
+            if self.cfg.line_model {
+                // The acquiring detection is already in the initial state: fuse it only once.
+                if !acquire {
+                    self.line.predict(self.cfg.ekf.dt, self.cfg.line_q);
+                    self.line.update_delayed(phi_cap, lag, r_phi);
+                }
+                self.ekf.update_encoder(theta_enc);
+                self.sync_line();
+            } else {
+                self.ekf
+                    .update_delayed_azimuth(theta_enc, phi_cap, lag, r_phi);
+            }
             self.missed = 0;
             return UpdateKind::Detection;
         }
         if !self.started {
             return UpdateKind::NotStarted;
         }
+        if self.detections < self.cfg.confirm_after && self.missed >= self.cfg.tentative_steps {
+            // Unconfirmed (likely a false positive): drop the track.
+            self.started = false;
+            self.detections = 0;
+            return UpdateKind::NotStarted;
+        }
         self.ekf.predict();
         self.ekf.update_encoder(theta_enc);
+        if self.cfg.line_model {
+            self.line.predict(self.cfg.ekf.dt, self.cfg.line_q);
+            self.sync_line();
+        }
         self.missed = self.missed.saturating_add(1);
         UpdateKind::EncoderOnly
+    }
+
+    /// Initial standard deviations of the line filter: azimuth, rate, ü.
+    fn line_sd(&self) -> (f64, f64, f64) {
+        (
+            libm::sqrt(self.cfg.r_azimuth),
+            libm::sqrt(self.cfg.ekf.p0_diag[PHI_D]),
+            self.cfg.line_sd_acc,
+        )
+    }
+
+    /// Predicted box position (px) and plausibility gate (px) of a tentative hypothesis acquired at
+    /// `(φ, step)`: |Δφ| ≤ max_rate·Δt plus the margin.
+    fn window(&self, (phi, step): (f64, u32), theta_cap: f64) -> (f64, f64) {
+        let cfg = &self.cfg;
+        let f = cfg.ekf.f_px;
+        let elapsed = self.steps.wrapping_sub(step) as f64 * cfg.ekf.dt;
+        let c = libm::cos(theta_cap - phi);
+        (
+            f * libm::tan(theta_cap - phi),
+            f * cfg.max_rate * elapsed / (c * c) + cfg.gate_margin_px,
+        )
+    }
+
+    /// Copy the line filter's azimuth, rate and acceleration into the EKF's subject states.
+    fn sync_line(&mut self) {
+        let (phi, phi_d, phi_dd) = self.line.azimuth();
+        self.ekf.x[PHI] = phi;
+        self.ekf.x[PHI_D] = phi_d;
+        self.ekf.x[PHI_DD] = phi_dd;
     }
 }
 
@@ -515,6 +734,7 @@ mod tests {
             theta_enc: theta,
             theta_dot: 0.0,
             boxes,
+            message_age: None,
         }
     }
 
@@ -574,6 +794,32 @@ mod tests {
             );
             assert!(out.control.current > 0.0, "{:?}", cfg.mode);
         }
+    }
+
+    #[test]
+    fn best_drops_an_unconfirmed_track_and_returns_home() {
+        let cfg = TrackerConfig::best(948.8, 0.1, 19.5);
+        let mut t = Tracker::new(cfg);
+        // A lone false positive left of centre starts a slew ...
+        let out = t.step(input(0.0, Some(&[-400.0])));
+        assert_eq!(out.update, UpdateKind::Detection);
+        assert!(out.reference > 0.0);
+        // ... which is abandoned after `tentative_steps` steps without confirmation.
+        let mut last = out;
+        for _ in 0..=cfg.tentative_steps {
+            last = t.step(input(0.05, None));
+        }
+        assert_eq!(last.update, UpdateKind::NotStarted);
+        assert_eq!(last.reference, 0.0);
+        // A contradicting box while tentative restarts the track on it.
+        t.step(input(0.0, Some(&[-400.0])));
+        let out = t.step(input(0.0, Some(&[500.0])));
+        assert_eq!(out.selected, Some(500.0));
+        assert!(
+            t.ekf.x[PHI] < -0.1,
+            "re-initialised on the new box: {}",
+            t.ekf.x[PHI]
+        );
     }
 
     #[test]

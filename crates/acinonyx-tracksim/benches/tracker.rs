@@ -28,6 +28,7 @@ fn step_bench(c: &mut Criterion) {
                     theta_enc: black_box(0.001 * (k % 100) as f64),
                     theta_dot: black_box(0.01),
                     boxes: det.then_some(&boxes[..]),
+                    message_age: None,
                 });
                 if k % 1000 == 0 {
                     t = Tracker::new(cfg);
@@ -52,6 +53,7 @@ fn sim_bench(c: &mut Criterion) {
         fps: 60.0,
         best_pole: acinonyx_track::tracker::BEST_POLE,
         best_q_phi: acinonyx_track::tracker::BEST_Q_PHI,
+        unstamped_arrivals: false,
         duration: Some(600.0),
     };
     let cfg = build_config(

@@ -68,6 +68,24 @@ impl From<PseudoArg> for PseudoObs {
     }
 }
 
+/// Oracle selection on the command line.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OracleArg {
+    /// Starts when the subject enters the rotating camera's image.
+    Entry,
+    /// Knows the subject from t = 0.
+    Start,
+}
+
+impl From<OracleArg> for sim::Oracle {
+    fn from(o: OracleArg) -> Self {
+        match o {
+            OracleArg::Entry => sim::Oracle::Entry,
+            OracleArg::Start => sim::Oracle::Start,
+        }
+    }
+}
+
 /// Camera optics.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum OpticsArg {
@@ -116,6 +134,10 @@ pub struct ModelArgs {
     /// `best` only: white-jerk spectral density of the subject azimuth (rad² s⁻⁵).
     #[arg(long, default_value_t = acinonyx_track::tracker::BEST_Q_PHI)]
     pub best_q_phi: f64,
+    /// `best` only: do not stamp detector messages on arrival (as the public firmware, which only sees
+    /// that a message arrived since the last 50 Hz step).
+    #[arg(long)]
+    pub unstamped_arrivals: bool,
     /// Simulated duration (s); default: the scenario's (the subject keeps moving beyond it).
     #[arg(long)]
     pub duration: Option<f64>,
@@ -145,6 +167,10 @@ pub struct TrackSimArgs {
     /// Also write rig-format logs (encoder, KF, detector, frame stamps) to OUT/logs/.
     #[arg(long)]
     pub write_logs: bool,
+    /// Replace the controller by a zero-latency oracle that knows the true subject path (upper bound):
+    /// `entry` starts when the subject enters the image, `start` at t = 0.
+    #[arg(long, value_enum)]
+    pub oracle: Option<OracleArg>,
     /// Model options.
     #[command(flatten)]
     pub model: ModelArgs,
@@ -242,6 +268,8 @@ pub fn build_config(
         seed,
         duration,
         record_logs,
+        stamp_arrivals: !m.unstamped_arrivals,
+        oracle: None,
     })
 }
 
@@ -308,7 +336,7 @@ pub fn write_outputs(dir: &Path, cfg: &SimConfig, out: &SimOutput, s: &Summary) 
 
 /// Run `track-sim`: simulate, write outputs, print a one-line summary (always including the plant gain).
 pub fn run(args: &TrackSimArgs) -> Result<()> {
-    let cfg = build_config(
+    let mut cfg = build_config(
         &args.scenario,
         args.controller.into(),
         args.latency_ms,
@@ -317,6 +345,7 @@ pub fn run(args: &TrackSimArgs) -> Result<()> {
         &args.model,
         args.write_logs,
     )?;
+    cfg.oracle = args.oracle.map(Into::into);
     let out = simulate(&cfg);
     let s = summarise(&cfg, &out);
     write_outputs(&args.out, &cfg, &out, &s)?;
@@ -490,6 +519,38 @@ pub fn sweep_markdown(rows: &[SweepRow]) -> String {
     s
 }
 
+/// Markdown table of the two oracle bounds per scenario (zero latency, no misses; deterministic, seed 1).
+pub fn oracle_markdown(args: &TrackSweepArgs) -> Result<String> {
+    let scenarios: Vec<String> = if args.scenarios.is_empty() {
+        SCENARIOS.iter().map(|s| s.to_string()).collect()
+    } else {
+        args.scenarios.clone()
+    };
+    let mut s = String::from(
+        "Oracle bounds (true subject path, zero latency, physics-rate control, exact b; not a rig \
+         controller):\n\n| scenario | oracle | frames rot | frames static | ratio | central 20 % | RMS px |\n\
+         |---|---|---:|---:|---:|---:|---:|\n",
+    );
+    for sc in &scenarios {
+        for o in [sim::Oracle::Entry, sim::Oracle::Start] {
+            let mut cfg = build_config(sc, ControllerMode::Best, 0.0, 0.0, 1, &args.model, false)?;
+            cfg.oracle = Some(o);
+            let r = summarise(&cfg, &simulate(&cfg));
+            s.push_str(&format!(
+                "| {} | {} | {} | {} | {:.2} | {:.3} | {:.0} |\n",
+                sc,
+                o.name(),
+                r.frames_in_view_rotating,
+                r.frames_in_view_static,
+                r.view_ratio.unwrap_or(0.0),
+                r.central20_fraction,
+                r.rms_centring_px
+            ));
+        }
+    }
+    Ok(s)
+}
+
 /// Run `track-sweep`: write `OUT/sweep.csv` and `OUT/sweep.md`.
 pub fn run_sweep(args: &TrackSweepArgs) -> Result<()> {
     let rows = sweep_rows(args)?;
@@ -514,6 +575,7 @@ pub fn run_sweep(args: &TrackSweepArgs) -> Result<()> {
         args.seeds,
         sweep_markdown(&rows)
     );
+    let md = format!("{md}\n{}", oracle_markdown(args)?);
     let p = args.out.join("sweep.md");
     std::fs::write(&p, md).with_context(|| format!("writing {}", p.display()))?;
     println!(

@@ -109,7 +109,7 @@ pub fn summarise(cfg: &SimConfig, out: &SimOutput) -> Summary {
     Summary {
         scenario: cfg.scenario.name.clone(),
         scenario_description: cfg.scenario.description.clone(),
-        controller: cfg.mode.name().into(),
+        controller: cfg.oracle.map_or(cfg.mode.name(), |o| o.name()).into(),
         pseudo_observation: match cfg.mode {
             acinonyx_track::ControllerMode::Best => "none".into(),
             _ => cfg.pseudo.name().into(),

@@ -15,7 +15,8 @@ const FONT: &str = "sans-serif";
 /// A trace line: legend name, colour, value accessor.
 type Line = (&'static str, RGBColor, fn(&TraceRow) -> f64);
 
-fn font_available() -> bool {
+/// Register a TrueType font for plot text (once); false if none was found.
+pub fn font_available() -> bool {
     static OK: OnceLock<bool> = OnceLock::new();
     *OK.get_or_init(|| {
         let mut paths: Vec<String> = std::env::var("ACINONYX_FONT").into_iter().collect();

@@ -10,6 +10,7 @@ use crate::rig::{
     MotorParams,
 };
 use crate::scenario::{Scenario, Subject};
+use acinonyx_track::control::{Feedforward, FsfController, PtosParams};
 use acinonyx_track::tracker::BEST_Q_THETA;
 use acinonyx_track::{encoder_angle, ControllerMode, PseudoObs, StepInput, Tracker, TrackerConfig};
 use rand::{Rng, SeedableRng};
@@ -51,7 +52,51 @@ pub struct SimConfig {
     pub duration: f64,
     /// Record rig-format log lines (encoder, KF, detector, frame stamps).
     pub record_logs: bool,
+    /// The microcontroller stamps each detector message on arrival with its own clock (`best` uses the
+    /// message age; the firmware modes ignore it).
+    pub stamp_arrivals: bool,
+    /// Replace the tracker by a zero-latency oracle (an upper bound, not a rig controller).
+    #[serde(serialize_with = "ser_oracle")]
+    pub oracle: Option<Oracle>,
 }
+
+/// A controller that knows the true subject azimuth, rate and acceleration with zero latency, runs at the
+/// physics rate without PWM quantisation and knows the true plant gain. No rig can do better at
+/// *tracking* than this under the same actuator (1.5 A, ±60° travel); it bounds what `best` can reach.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Oracle {
+    /// Starts when the subject first enters the rotating camera's image (the earliest instant a detector
+    /// could see it): the bound relevant to any camera-based tracker.
+    Entry,
+    /// Knows the subject from t = 0 and may pre-position the camera (the ±60° travel alone limits it).
+    Start,
+}
+
+impl Oracle {
+    /// Name used in outputs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Entry => "oracle-entry",
+            Self::Start => "oracle-start",
+        }
+    }
+}
+
+fn ser_oracle<S: serde::Serializer>(m: &Option<Oracle>, s: S) -> Result<S::Ok, S::Error> {
+    match m {
+        Some(o) => s.serialize_str(o.name()),
+        None => s.serialize_none(),
+    }
+}
+
+/// Proximate-time-optimal law of the oracle (tuned for it: no noise, no latency).
+pub const ORACLE_PTOS: PtosParams = PtosParams {
+    k_e: 30.0,
+    k_v: 200.0,
+    alpha: 0.9,
+    k_int: 0.0,
+    integrate_within: 0.0,
+};
 
 fn ser_mode<S: serde::Serializer>(m: &ControllerMode, s: S) -> Result<S::Ok, S::Error> {
     s.serialize_str(m.name())
@@ -165,6 +210,39 @@ fn fmt_stamp(ns: i64) -> String {
     )
 }
 
+/// Oracle current: true φ, φ̇, φ̈ (finite differences of the true path), exact plant gain.
+fn oracle_current(
+    cfg: &SimConfig,
+    subject: &Subject,
+    motor: &crate::rig::Motor,
+    ctrl: &mut FsfController,
+    dt: f64,
+) -> f64 {
+    let mut s1 = *subject;
+    s1.advance(&cfg.scenario, dt);
+    let mut s2 = s1;
+    s2.advance(&cfg.scenario, dt);
+    let (p0, p1, p2) = (subject.azimuth(), s1.azimuth(), s2.azimuth());
+    let rate = (p1 - p0) / dt;
+    let acc = (p2 - 2.0 * p1 + p0) / (dt * dt);
+    let l = std::f64::consts::FRAC_PI_3;
+    let clamped = p0.abs() >= l;
+    let ff = Feedforward {
+        r_dot: if clamped { 0.0 } else { rate },
+        r_ddot: if clamped { 0.0 } else { acc },
+        plant_gain: cfg.motor.plant_gain,
+    };
+    ctrl.step_ptos(
+        p0.clamp(-l, l),
+        ff,
+        motor.theta,
+        motor.theta_dot,
+        &ORACLE_PTOS,
+        l,
+    )
+    .current
+}
+
 /// Run the simulation.
 pub fn simulate(cfg: &SimConfig) -> SimOutput {
     let mut rng = rand::rngs::StdRng::seed_from_u64(cfg.seed);
@@ -186,6 +264,9 @@ pub fn simulate(cfg: &SimConfig) -> SimOutput {
     let mut endstop_time = None;
     let mut logs = cfg.record_logs.then(RigLogs::default);
     let stamp = |t: f64| LOG_CLOCK0_NS + (t * 1e9).round() as i64;
+    let mut oracle_ctrl =
+        FsfController::new(acinonyx_track::FsfGains::PAPER, cfg.motor.current_limit, dt);
+    let mut oracle_on = cfg.oracle == Some(Oracle::Start);
 
     for k in 0..n_ticks {
         let t = k as f64 * dt;
@@ -215,8 +296,12 @@ pub fn simulate(cfg: &SimConfig) -> SimOutput {
         if k % TICKS_PER_CONTROL == 0 {
             // The firmware's callback overwrites `pix`: only the latest message counts.
             let mut latest = None;
+            let mut arrived = t;
             while queue.front().is_some_and(|(a, _)| *a <= t) {
-                latest = queue.pop_front().map(|(_, b)| b);
+                if let Some((a, b)) = queue.pop_front() {
+                    arrived = a;
+                    latest = Some(b);
+                }
             }
             if let (Some(l), Some(b)) = (logs.as_mut(), latest.as_ref()) {
                 // The rig's detector node publishes the box nearest the centre.
@@ -236,6 +321,7 @@ pub fn simulate(cfg: &SimConfig) -> SimOutput {
                     theta_enc,
                     theta_dot: theta_dot_meas,
                     boxes: latest.as_deref(),
+                    message_age: (cfg.stamp_arrivals && latest.is_some()).then_some(t - arrived),
                 });
                 i_cmd = if cfg.motor.pwm_quantise {
                     pwm_current(out.control.current, cfg.motor.current_limit)
@@ -291,6 +377,14 @@ pub fn simulate(cfg: &SimConfig) -> SimOutput {
                     true_pix: None,
                 });
             }
+        }
+        if cfg.oracle.is_some() && !motor.stopped {
+            oracle_on |= image_x(phi - motor.theta, det.f_px, width).is_some();
+            i_cmd = if oracle_on {
+                oracle_current(cfg, &subject, &motor, &mut oracle_ctrl, dt)
+            } else {
+                0.0
+            };
         }
         let (th0, sx0, sy0) = (motor.theta, subject.x, subject.y);
         motor.advance(&cfg.motor, i_cmd, dt);

@@ -240,3 +240,36 @@ fn sweep_small_grid() {
         .unwrap()
         .contains("| human-5ms-6m | best |"));
 }
+
+#[test]
+fn oracle_bounds_best() {
+    // The zero-latency oracle from subject entry must centre at least as well as `best` at 0 ms latency
+    // without misses, and knowing the subject from t = 0 can only help further.
+    let m = model();
+    let run = |oracle: Option<sim::Oracle>| {
+        let mut cfg = build_config(
+            "cheetah-25ms-10m",
+            ControllerMode::Best,
+            0.0,
+            0.0,
+            1,
+            &m,
+            false,
+        )
+        .unwrap();
+        cfg.oracle = oracle;
+        summarise(&cfg, &simulate(&cfg))
+    };
+    let (best, entry, start) = (
+        run(None),
+        run(Some(sim::Oracle::Entry)),
+        run(Some(sim::Oracle::Start)),
+    );
+    assert_eq!(entry.controller, "oracle-entry");
+    assert!(
+        entry.central20_fraction >= best.central20_fraction,
+        "{entry:?} {best:?}"
+    );
+    assert!(start.central20_fraction >= entry.central20_fraction);
+    assert!(entry.frames_in_view_rotating >= best.frames_in_view_rotating);
+}
