@@ -182,6 +182,8 @@ pub fn run(a: &DemoArgs) -> Result<()> {
             fps: None,
             likelihood: 0.5,
             max_iterations: 100,
+            outlier_px: None,
+            init_states: None,
             no_plots: false,
         };
         let rec = reconstruct(&args)?;

@@ -104,6 +104,13 @@ struct ReconstructArgs {
     /// Maximum solver iterations.
     #[arg(long, default_value_t = 100)]
     max_iterations: usize,
+    /// For points without a likelihood: after a first solve, drop those reprojecting farther than this
+    /// (px) and solve again.
+    #[arg(long)]
+    outlier_px: Option<f64>,
+    /// Warm start from a states.csv (e.g. an earlier reconstruction) instead of the data-driven initialisation.
+    #[arg(long)]
+    init_states: Option<PathBuf>,
     /// Skip the SVG plots.
     #[arg(long)]
     no_plots: bool,
@@ -195,7 +202,10 @@ fn reconstruct(a: &ReconstructArgs) -> Result<Reconstruction> {
         }
         Method::Fte => {
             let pb = progress(a.max_iterations);
-            let (q0, init_summary) = acinonyx_fte::initialise(&input, &options)?;
+            let (q0, init_summary) = match &a.init_states {
+                Some(p) => (read_states(p, &skeleton, &frames)?, None),
+                None => acinonyx_fte::initialise(&input, &options)?,
+            };
             let init_s = t0.elapsed().as_secs_f64() - load_seconds;
             let mut fp = acinonyx_fte::build(&input, &options, &q0)?;
             let ts = Instant::now();
@@ -204,7 +214,17 @@ fn reconstruct(a: &ReconstructArgs) -> Result<Reconstruction> {
                 pb.set_message(format!("cost {:.4e}", it.cost));
             });
             pb.finish_and_clear();
-            let q: Vec<Vec<f64>> = fp.blocks.iter().map(|&b| fp.problem.block(b).to_vec()).collect();
+            let mut q: Vec<Vec<f64>> = fp.blocks.iter().map(|&b| fp.problem.block(b).to_vec()).collect();
+            let mut s = s;
+            if let Some(px) = a.outlier_px {
+                let pos: Vec<Vec<[f64; 3]>> = q.iter().map(|qf| skeleton.markers(qf)).collect();
+                let (input2, removed) = acinonyx_fte::without_gross_outliers(&input, &pos, px)?;
+                fp = acinonyx_fte::build(&input2, &options, &q)?;
+                let s2 = fp.problem.solve(&options.solver);
+                eprintln!("second pass without {removed} points beyond {px} px: {} iterations", s2.iterations);
+                q = fp.blocks.iter().map(|&b| fp.problem.block(b).to_vec()).collect();
+                s = s2;
+            }
             let pos: Vec<Vec<Option<[f64; 3]>>> = q.iter().map(|qf| skeleton.markers(qf).into_iter().map(Some).collect()).collect();
             let (m_model, m_meas) = acinonyx_fte::acinoset_objective(&input, &q, a.likelihood, &options.loss)?;
             let sj = json!({
@@ -285,6 +305,33 @@ fn reconstruct(a: &ReconstructArgs) -> Result<Reconstruction> {
         a.out.display()
     );
     Ok(Reconstruction { summary })
+}
+
+/// Coordinates per frame from a states.csv (`frame` + the skeleton's coordinate names).
+fn read_states(path: &Path, sk: &Skeleton, frames: &[i64]) -> Result<Vec<Vec<f64>>> {
+    let mut r = csv_reader(path)?;
+    let header: Vec<String> = r.headers().with_context(|| format!("{}: no header", path.display()))?.iter().map(String::from).collect();
+    let names = sk.coord_names();
+    let cols: Vec<usize> = names
+        .iter()
+        .map(|n| header.iter().position(|h| h == n).with_context(|| format!("{}: line 1: no column '{n}'", path.display())))
+        .collect::<Result<_>>()?;
+    let mut by_frame = std::collections::BTreeMap::new();
+    for (i, rec) in r.records().enumerate() {
+        let rec = rec.with_context(|| format!("{}: line {}", path.display(), i + 2))?;
+        let num = |k: usize| -> Result<f64> {
+            let v: f64 = rec.get(k).unwrap_or("").trim().parse().with_context(|| format!("{}: line {}: column {} is not a number", path.display(), i + 2, k + 1))?;
+            anyhow::ensure!(v.is_finite(), "{}: line {}: column {} is not finite", path.display(), i + 2, k + 1);
+            Ok(v)
+        };
+        let f = num(0)? as i64;
+        by_frame.insert(f, cols.iter().map(|&c| num(c)).collect::<Result<Vec<f64>>>()?);
+    }
+    frames.iter().map(|f| by_frame.get(f).cloned().with_context(|| format!("{}: no row for frame {f}", path.display()))).collect()
+}
+
+fn csv_reader(path: &Path) -> Result<csv::Reader<std::fs::File>> {
+    csv::ReaderBuilder::new().from_path(path).with_context(|| format!("{}: cannot read", path.display()))
 }
 
 fn finite(v: f64) -> serde_json::Value {

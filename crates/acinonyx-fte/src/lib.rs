@@ -13,6 +13,7 @@
 //! trunk marker's viewing ray intersected with a plane at the marker's standing height above the ground,
 //! a straight-line fit of that track, and the heading from its direction of motion.
 
+pub mod priors;
 pub mod problem;
 
 use acinonyx_camera::{triangulate_pairwise, Camera, Extrinsics};
@@ -507,4 +508,33 @@ pub fn acinoset_objective(input: &Input, q: &[Vec<f64>], threshold: f64, loss: &
         }
     }
     Ok((model, meas))
+}
+
+/// Robust re-selection for points of unknown confidence (no likelihood): after a first solve, points
+/// whose reprojection error exceeds `max_px` are removed and the problem can be solved again from the
+/// first solution. Points that carry a likelihood are left to the threshold. Returns the new input and
+/// the number of points removed.
+pub fn without_gross_outliers(input: &Input, positions: &[Vec<[f64; 3]>], max_px: f64) -> Result<(Input, usize), FteError> {
+    let mut out = input.clone();
+    let mut removed = 0;
+    for f in 0..input.n_frames() {
+        let ext = input.extrinsics(f)?;
+        for (c, cam) in input.cameras.iter().enumerate() {
+            for (l, pt) in out.points[c][f].iter_mut().enumerate() {
+                let Some(p) = pt else { continue };
+                if p.likelihood.is_some() {
+                    continue;
+                }
+                let far = match cam.project(&ext[c], positions[f][l]) {
+                    Some(uv) => ((uv[0] - p.x).powi(2) + (uv[1] - p.y).powi(2)).sqrt() > max_px,
+                    None => true,
+                };
+                if far {
+                    *pt = None;
+                    removed += 1;
+                }
+            }
+        }
+    }
+    Ok((out, removed))
 }

@@ -67,6 +67,13 @@ pub struct Frames<T> {
     pub euler: Vec<[T; 3]>,
 }
 
+/// atan2 whose derivative is finite wherever (x, y) ≠ 0: the angle of the real point plus the small
+/// rotation from it (num-dual's atan2 goes through y/x and yields NaN derivatives at x = 0).
+fn atan2<T: Real>(y: T, x: T) -> T {
+    let (x0, y0) = (x.re(), y.re());
+    c::<T>(y0.atan2(x0)) + ((y * x0 - x * y0) / (x * x0 + y * y0)).atan()
+}
+
 fn get<T: Real>(q: &[T], r: CoordRef) -> T {
     q[r.index] * r.sign
 }
@@ -317,7 +324,7 @@ fn euler_angles<T: Real>(
             let pi = c::<T>(std::f64::consts::PI);
             let candidates = [ph1, pi - ph1].map(|ph| {
                 let (sph, cph) = ph.sin_cos();
-                let ps = v[1].atan2(v[0]) - cph.atan2(sth * sph);
+                let ps = atan2(v[1], v[0]) - atan2(cph, sth * sph);
                 [ph, th, ps]
             });
             let dtheta = (th - pe[1]).re();

@@ -59,6 +59,20 @@ fn jacobian_matches_finite_differences() {
 }
 
 #[test]
+fn jacobian_is_finite_at_the_straight_standing_pose() {
+    // Regression: atan2 at x = 0 gave NaN derivatives for every hinge of cheetah-24 at θ = 0.
+    for sk in [acinoset(), cheetah24("phantom")] {
+        let mut q = vec![0.0; sk.n_coords()];
+        q[5] = std::f64::consts::PI;
+        let (l, p) = (sk.n_markers(), sk.n_coords());
+        let mut pos = vec![[0.0; 3]; l];
+        let mut jac = vec![0.0; 3 * l * p];
+        sk.markers_with_jacobian(&q, &mut pos, &mut jac);
+        assert!(jac.iter().all(|v| v.is_finite()), "{}: non-finite Jacobian", sk.name());
+    }
+}
+
+#[test]
 fn skeleton_file_round_trips_through_toml_and_json() {
     for sk in [acinoset(), cheetah24("phantom")] {
         let text = sk.to_toml();

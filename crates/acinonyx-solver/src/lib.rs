@@ -215,6 +215,8 @@ pub enum Termination {
     NoProgress,
     /// The starting point is outside a cost function's domain.
     InvalidStart,
+    /// A Jacobian or gradient was not finite.
+    NumericalFailure,
 }
 
 /// One iteration of the log.
@@ -449,6 +451,10 @@ impl Problem {
                 // Active set: at a bound with the gradient pushing outwards.
                 for k in 0..n {
                     active[k] = (self.x[k] <= self.lower[k] && g[k] > 0.0) || (self.x[k] >= self.upper[k] && g[k] < 0.0);
+                }
+                if g.iter().any(|v| !v.is_finite()) {
+                    termination = Termination::NumericalFailure;
+                    break;
                 }
                 let pg = (0..n).filter(|&k| !active[k]).map(|k| g[k].abs()).fold(0.0, f64::max);
                 if pg < opts.gradient_tolerance {

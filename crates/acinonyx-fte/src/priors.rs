@@ -1,0 +1,403 @@
+//! Data-driven prior terms of monocular FTE (monocular-reference.md §5–§7) as residual blocks.
+//!
+//! * [`PosePriorBlock`] — one per frame: the Gaussian-mixture negative log-likelihood of the 22 pose
+//!   coordinates `x[6..28]`. The solver sees the **max-mixture** least-squares surrogate
+//!   `min_j (c_j + ½‖U_j(x − μ_j)‖²)`, the component re-chosen at every evaluation, and reports the exact
+//!   NLL `−ln Σ_j w_j N(x; μ_j, Σ_j)` (log-sum-exp) as the term's cost. The surrogate is an upper bound
+//!   of the NLL, tight to within `ln K`, and equal to it wherever one component dominates.
+//! * [`MotionPriorBlock`] — one per frame `k ≥ W`: the linear-regression prediction error
+//!   `s = x_k − (W·[x_{k−W}; …; x_{k−1}] + b)`, residual `s_p/σ_p`, so that its squares sum to the
+//!   paper's `Σ_p s_p²/σ_p²`. Every frame of the window is a decision variable (Jacobians with respect to
+//!   all `W + 1` frames), as in the paper.
+//!
+//! Relative weights follow the paper (§7: measurement, constant-acceleration model, pose and motion all
+//! at weight 1, the common factor 1e−3 dropped since only ratios matter): our solver minimises
+//! `Σ r²` without the ½, so the pose residuals are `U_j(x − μ_j)/√2` and the motion residuals `s/σ`.
+//! [`PriorTerms`] scales either term (`weight = 1` is the paper's).
+
+use crate::{FteError, FteProblem};
+use acinonyx_prior::{MotionPrior, PosePrior, Prior, COORD_NAMES, N_COORDS, POSE_DIM, POSE_OFFSET};
+use acinonyx_model::Skeleton;
+use acinonyx_solver::CostFunction;
+use std::sync::Arc;
+
+/// Max-mixture surrogate of the GMM pose prior for one frame (parameter block: that frame's 28
+/// reduced coordinates).
+///
+/// Residuals (23): `r[0..22] = √(w/2)·U_j*(x[6..28] − μ_j*)` and `r[22] = √(w·(c_j* + K))` with zero
+/// Jacobian, where `j*` minimises `c_j + ½‖U_j(x − μ_j)‖²` at the current point (the most likely
+/// component, re-chosen every evaluation), `c_j = −ln w_j + ½ ln det(2πΣ_j)` and
+/// `K = −min_j c_j ≥ ` so that every `c_j + K ≥ 0`. Hence
+/// `Σ r² = w·(min_j [c_j + ½‖U_j(x − μ_j)‖²] + K)`: the max-mixture NLL plus the constant `w·K`, which
+/// keeps the component constants in the objective (switching to a broader component costs its
+/// `c_j`) without being a negative square. [`CostFunction::reported_cost`] is the exact `w·NLL(x)`
+/// (without `K`).
+pub struct PosePriorBlock {
+    pose: Arc<PosePrior>,
+    weight: f64,
+    offset: f64,
+}
+
+impl PosePriorBlock {
+    /// A block with weight `weight` (1 = the paper's).
+    pub fn new(pose: Arc<PosePrior>, weight: f64) -> Self {
+        let offset = -(0..pose.n_components()).map(|j| pose.component_constant(j)).fold(f64::INFINITY, f64::min);
+        PosePriorBlock { pose, weight, offset }
+    }
+    /// The constant `K = −min_j c_j` added to the surrogate (before the weight).
+    pub fn offset(&self) -> f64 {
+        self.offset
+    }
+    fn pose_of(params: &[&[f64]]) -> [f64; POSE_DIM] {
+        let mut x = [0.0; POSE_DIM];
+        x.copy_from_slice(&params[0][POSE_OFFSET..N_COORDS]);
+        x
+    }
+}
+
+impl CostFunction for PosePriorBlock {
+    fn num_residuals(&self) -> usize {
+        POSE_DIM + 1
+    }
+    fn evaluate(&self, params: &[&[f64]], r: &mut [f64], jac: Option<&mut [Vec<f64>]>) -> bool {
+        let x = Self::pose_of(params);
+        let (j, _) = self.pose.best_component(&x);
+        let s = (0.5 * self.weight).sqrt();
+        let w = self.pose.whitened_residual(j, &x);
+        for (ri, wi) in r.iter_mut().zip(&w) {
+            *ri = s * wi;
+        }
+        r[POSE_DIM] = (self.weight * (self.pose.component_constant(j) + self.offset).max(0.0)).sqrt();
+        if let Some(jac) = jac {
+            let jb = &mut jac[0];
+            jb.fill(0.0);
+            let u = self.pose.precision_cholesky(j);
+            for a in 0..POSE_DIM {
+                for b in a..POSE_DIM {
+                    jb[a * N_COORDS + POSE_OFFSET + b] = s * u[a][b];
+                }
+            }
+        }
+        r.iter().all(|v| v.is_finite())
+    }
+    fn reported_cost(&self, params: &[&[f64]]) -> Option<f64> {
+        Some(self.weight * self.pose.nll(&Self::pose_of(params)))
+    }
+}
+
+/// Linear-regression motion prior for frame `k` (parameter blocks: frames `k−W, …, k−1, k`, 28
+/// coordinates each). Residual `√w·s_p/σ_p`, `s = x_k − (Σ_lag W_lag x_{k−W+lag} + b)`.
+pub struct MotionPriorBlock {
+    motion: Arc<MotionPrior>,
+    weight: f64,
+}
+
+impl MotionPriorBlock {
+    /// A block with weight `weight` (1 = the paper's).
+    pub fn new(motion: Arc<MotionPrior>, weight: f64) -> Self {
+        MotionPriorBlock { motion, weight }
+    }
+}
+
+impl CostFunction for MotionPriorBlock {
+    fn num_residuals(&self) -> usize {
+        N_COORDS
+    }
+    fn evaluate(&self, params: &[&[f64]], r: &mut [f64], jac: Option<&mut [Vec<f64>]>) -> bool {
+        let m = &self.motion;
+        let win = m.window();
+        let n_in = N_COORDS * win;
+        let coef = m.coef();
+        let sw = self.weight.sqrt();
+        for p in 0..N_COORDS {
+            let row = &coef[p * n_in..(p + 1) * n_in];
+            let pred: f64 = m.intercept()[p]
+                + (0..win).map(|lag| row[lag * N_COORDS..(lag + 1) * N_COORDS].iter().zip(params[lag]).map(|(c, x)| c * x).sum::<f64>()).sum::<f64>();
+            r[p] = sw * (params[win][p] - pred) / m.sigma()[p];
+        }
+        if let Some(jac) = jac {
+            for (lag, jb) in jac.iter_mut().enumerate() {
+                jb.fill(0.0);
+                for p in 0..N_COORDS {
+                    let f = sw / m.sigma()[p];
+                    if lag == win {
+                        jb[p * N_COORDS + p] = f;
+                    } else {
+                        let src = &coef[p * n_in + lag * N_COORDS..p * n_in + (lag + 1) * N_COORDS];
+                        for (d, c) in jb[p * N_COORDS..(p + 1) * N_COORDS].iter_mut().zip(src) {
+                            *d = -f * c;
+                        }
+                    }
+                }
+            }
+        }
+        r.iter().all(|v| v.is_finite())
+    }
+}
+
+/// Which prior terms to add, and their weights (1 = the paper's relative weight, §7).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PriorTerms {
+    /// Add the GMM pose prior (one block per frame).
+    pub pose: bool,
+    /// Add the linear motion prior (one block per frame from the window-th on).
+    pub motion: bool,
+    /// Weight of the pose term.
+    pub pose_weight: f64,
+    /// Weight of the motion term.
+    pub motion_weight: f64,
+}
+
+impl Default for PriorTerms {
+    /// Both terms at the paper's weight 1.
+    fn default() -> Self {
+        PriorTerms { pose: true, motion: true, pose_weight: 1.0, motion_weight: 1.0 }
+    }
+}
+
+/// Adds the prior terms to a built FTE problem (labels `"pose_prior"` and `"motion_prior"`).
+///
+/// `skeleton` is the problem's skeleton; it must have exactly the prior's 28 reduced coordinates in
+/// the prior's order (`cheetah-24`), else an error names the first difference.
+pub fn add_priors(fp: &mut FteProblem, skeleton: &Skeleton, prior: &Prior, terms: &PriorTerms) -> Result<(), FteError> {
+    let coord_names = skeleton.coord_names();
+    if coord_names != COORD_NAMES.as_slice() {
+        let first_diff = (0..coord_names.len().max(N_COORDS))
+            .find(|&i| coord_names.get(i) != COORD_NAMES.get(i))
+            .unwrap_or(0);
+        return Err(FteError::Input(format!(
+            "the priors need the 28 reduced coordinates of the cheetah-24 skeleton in order; skeleton '{}' has {} \
+             coordinates and differs at index {first_diff} ({:?} vs the prior's {:?})",
+            skeleton.name(),
+            coord_names.len(),
+            coord_names.get(first_diff),
+            COORD_NAMES.get(first_diff)
+        )));
+    }
+    for (name, w) in [("pose_weight", terms.pose_weight), ("motion_weight", terms.motion_weight)] {
+        if !(w.is_finite() && w >= 0.0) {
+            return Err(FteError::Input(format!("prior {name} must be a finite number ≥ 0, got {w}")));
+        }
+    }
+    if terms.pose {
+        let pose = Arc::new(prior.pose.clone());
+        for &b in &fp.blocks {
+            fp.problem.add_residual_block("pose_prior", Box::new(PosePriorBlock::new(pose.clone(), terms.pose_weight)), None, &[b]);
+        }
+    }
+    if terms.motion {
+        let motion = Arc::new(prior.motion.clone());
+        let win = motion.window();
+        for k in win..fp.blocks.len() {
+            fp.problem.add_residual_block(
+                "motion_prior",
+                Box::new(MotionPriorBlock::new(motion.clone(), terms.motion_weight)),
+                None,
+                &fp.blocks[k - win..=k],
+            );
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use acinonyx_prior::{GaussianMixture, GmmOptions, MotionOptions, TrainingInfo, TrainingMetrics};
+    use acinonyx_solver::{check_jacobians, Problem};
+
+    /// Deterministic pseudo-random numbers in (−1, 1).
+    struct Lcg(u64);
+    impl Lcg {
+        fn next(&mut self) -> f64 {
+            self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        }
+    }
+
+    fn mixture(rng: &mut Lcg, k: usize) -> PosePrior {
+        let mut weights: Vec<f64> = (0..k).map(|_| 1.0 + rng.next().abs()).collect();
+        let sum: f64 = weights.iter().sum();
+        weights.iter_mut().for_each(|w| *w /= sum);
+        let means = (0..k).map(|_| std::array::from_fn(|_| 0.3 * rng.next())).collect();
+        let covs = (0..k)
+            .map(|_| {
+                // A Aᵀ + 0.01 I, A with entries ~ 0.1.
+                let a: [[f64; POSE_DIM]; POSE_DIM] = std::array::from_fn(|_| std::array::from_fn(|_| 0.1 * rng.next()));
+                std::array::from_fn(|i| std::array::from_fn(|j| (0..POSE_DIM).map(|l| a[i][l] * a[j][l]).sum::<f64>() + if i == j { 0.01 } else { 0.0 }))
+            })
+            .collect();
+        GaussianMixture::from_parts(weights, means, covs).unwrap()
+    }
+
+    fn motion(rng: &mut Lcg, window: usize) -> MotionPrior {
+        let coef = (0..N_COORDS * N_COORDS * window).map(|_| 0.2 * rng.next()).collect();
+        MotionPrior::from_parts(window, coef, std::array::from_fn(|_| rng.next()), std::array::from_fn(|_| 0.05 + rng.next().abs())).unwrap()
+    }
+
+    fn state(rng: &mut Lcg) -> Vec<f64> {
+        (0..N_COORDS).map(|_| 0.4 * rng.next()).collect()
+    }
+
+    #[test]
+    fn pose_block_jacobian_cost_and_reported_nll() {
+        let mut rng = Lcg(7);
+        let pose = Arc::new(mixture(&mut rng, 4));
+        let block = PosePriorBlock::new(pose.clone(), 1.0);
+        for _ in 0..5 {
+            let x = state(&mut rng);
+            assert!(check_jacobians(&block, &[&x], 1e-6) < 1e-6);
+            let mut r = vec![0.0; block.num_residuals()];
+            assert!(block.evaluate(&[&x], &mut r, None));
+            let xp: [f64; POSE_DIM] = std::array::from_fn(|i| x[POSE_OFFSET + i]);
+            // Σ r² = max-mixture NLL + K; reported = exact NLL; NLL ≤ surrogate ≤ NLL + ln K.
+            let sq: f64 = r.iter().map(|v| v * v).sum();
+            let (_, best) = pose.best_component(&xp);
+            assert!((sq - (best + block.offset())).abs() < 1e-9 * sq.max(1.0), "{sq} vs {best}");
+            let nll = pose.nll(&xp);
+            assert_eq!(block.reported_cost(&[&x]), Some(nll));
+            assert!(nll <= best + 1e-12 && best <= nll + (4f64).ln() + 1e-12);
+        }
+        // The weight scales both.
+        let x = state(&mut rng);
+        let b2 = PosePriorBlock::new(pose.clone(), 2.5);
+        let xp: [f64; POSE_DIM] = std::array::from_fn(|i| x[POSE_OFFSET + i]);
+        assert!((b2.reported_cost(&[&x]).unwrap() - 2.5 * pose.nll(&xp)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn motion_block_jacobian_and_residual() {
+        let mut rng = Lcg(11);
+        let m = Arc::new(motion(&mut rng, 3));
+        let block = MotionPriorBlock::new(m.clone(), 2.0);
+        let xs: Vec<Vec<f64>> = (0..4).map(|_| state(&mut rng)).collect();
+        let p: Vec<&[f64]> = xs.iter().map(|v| v.as_slice()).collect();
+        assert!(check_jacobians(&block, &p, 1e-6) < 1e-7);
+        let mut r = vec![0.0; N_COORDS];
+        assert!(block.evaluate(&p, &mut r, None));
+        let past: Vec<[f64; N_COORDS]> = xs[..3].iter().map(|v| std::array::from_fn(|i| v[i])).collect();
+        let pred = m.predict(&past);
+        for i in 0..N_COORDS {
+            let want = 2f64.sqrt() * (xs[3][i] - pred[i]) / m.sigma()[i];
+            assert!((r[i] - want).abs() < 1e-12);
+        }
+    }
+
+    /// The motion term's past frames are decision variables: the checker must catch a Jacobian that
+    /// drops them, and with the current frame pinned, the solver must satisfy the prior by moving the
+    /// past frames (impossible if their Jacobians were missing).
+    #[test]
+    fn motion_jacobian_wrt_past_frames_is_needed() {
+        /// The real block with the past frames' Jacobians zeroed (fixed-target form).
+        struct Dropped(MotionPriorBlock);
+        impl CostFunction for Dropped {
+            fn num_residuals(&self) -> usize {
+                N_COORDS
+            }
+            fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [Vec<f64>]>) -> bool {
+                match jac {
+                    Some(j) => {
+                        let ok = self.0.evaluate(p, r, Some(j));
+                        let n = j.len();
+                        j.iter_mut().take(n - 1).for_each(|b| b.fill(0.0));
+                        ok
+                    }
+                    None => self.0.evaluate(p, r, None),
+                }
+            }
+        }
+        /// r = 100·(x − target).
+        struct Pin(Vec<f64>);
+        impl CostFunction for Pin {
+            fn num_residuals(&self) -> usize {
+                self.0.len()
+            }
+            fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [Vec<f64>]>) -> bool {
+                let n = self.0.len();
+                for i in 0..n {
+                    r[i] = 100.0 * (p[0][i] - self.0[i]);
+                }
+                if let Some(j) = jac {
+                    j[0].fill(0.0);
+                    (0..n).for_each(|i| j[0][i * n + i] = 100.0);
+                }
+                true
+            }
+        }
+        let mut rng = Lcg(3);
+        let m = Arc::new(motion(&mut rng, 2));
+        let xs: Vec<Vec<f64>> = (0..3).map(|_| state(&mut rng)).collect();
+        let p: Vec<&[f64]> = xs.iter().map(|v| v.as_slice()).collect();
+        assert!(check_jacobians(&MotionPriorBlock::new(m.clone(), 1.0), &p, 1e-6) < 1e-7);
+        assert!(check_jacobians(&Dropped(MotionPriorBlock::new(m.clone(), 1.0)), &p, 1e-6) > 1e-3);
+        let solve = |cost: Box<dyn CostFunction>| {
+            let mut prob = Problem::new();
+            let blocks: Vec<usize> = xs.iter().map(|x| prob.add_parameter_block(x)).collect();
+            prob.add_residual_block("motion", cost, None, &blocks);
+            prob.add_residual_block("pin", Box::new(Pin(xs[2].clone())), None, &[blocks[2]]);
+            let s = prob.solve(&Default::default());
+            (s.term_costs.iter().find(|t| t.0 == "motion").unwrap().1, prob.block(blocks[0]).to_vec())
+        };
+        let initial: f64 = {
+            let mut r = vec![0.0; N_COORDS];
+            MotionPriorBlock::new(m.clone(), 1.0).evaluate(&p, &mut r, None);
+            r.iter().map(|v| v * v).sum()
+        };
+        let (good, moved) = solve(Box::new(MotionPriorBlock::new(m.clone(), 1.0)));
+        let (bad, stuck) = solve(Box::new(Dropped(MotionPriorBlock::new(m.clone(), 1.0))));
+        assert!(good < 1e-6 * initial, "{good} vs {initial}");
+        assert!(moved != xs[0]);
+        assert!(bad > 0.1 * initial, "{bad} vs {initial}");
+        assert_eq!(stuck, xs[0]);
+    }
+
+    fn prior(rng: &mut Lcg) -> Prior {
+        let metrics = TrainingMetrics {
+            gmm_mean_loglik_train: 0.0,
+            gmm_n_iter: 0,
+            gmm_converged: true,
+            gmm_restart_logliks: vec![],
+            lr_train_samples: 0,
+            lr_train_rmse: 0.0,
+            lr_nonzeros: 0,
+            lr_n_iter: 0,
+            lr_converged: true,
+            train_seconds: 0.0,
+        };
+        let training = TrainingInfo {
+            data: "synthetic".into(),
+            n_segments: 0,
+            n_frames: 0,
+            gmm: GmmOptions::default(),
+            motion: MotionOptions::default(),
+            selection: None,
+            trainer: "test".into(),
+        };
+        Prior { pose: mixture(rng, 3), motion: motion(rng, 2), training, metrics }
+    }
+
+    #[test]
+    fn add_priors_adds_blocks_and_checks_coordinates() {
+        let mut rng = Lcg(5);
+        let pr = prior(&mut rng);
+        let mut problem = Problem::new();
+        let blocks: Vec<usize> = (0..6).map(|_| problem.add_parameter_block(&state(&mut rng))).collect();
+        let mut fp = FteProblem { problem, blocks, used: 0, dropped: 0 };
+        let sk = acinonyx_model::cheetah24("jules");
+        add_priors(&mut fp, &sk, &pr, &PriorTerms::default()).unwrap();
+        let s = fp.problem.solve(&acinonyx_solver::SolverOptions { max_iterations: 1, ..Default::default() });
+        // 6 pose blocks × 23 residuals + 4 motion blocks × 28.
+        assert_eq!(s.num_residuals, 6 * 23 + 4 * 28);
+        let reported: f64 = s.term_costs.iter().find(|t| t.0 == "pose_prior").unwrap().1;
+        let exact: f64 = fp
+            .blocks
+            .iter()
+            .map(|&b| pr.pose.nll(&std::array::from_fn(|i| fp.problem.block(b)[POSE_OFFSET + i])))
+            .sum();
+        assert!((reported - exact).abs() < 1e-9 * exact.abs().max(1.0));
+        let err = add_priors(&mut fp, &acinonyx_model::acinoset(), &pr, &PriorTerms::default()).unwrap_err();
+        assert!(err.to_string().contains("differs at index"), "{err}");
+        let bad = PriorTerms { pose_weight: f64::NAN, ..Default::default() };
+        assert!(add_priors(&mut fp, &sk, &pr, &bad).is_err());
+    }
+}
