@@ -148,6 +148,57 @@ pub fn triangulate(input: &Input, threshold: f64) -> Result<Vec<Vec<Option<[f64;
     Ok(out)
 }
 
+/// Robust multi-view triangulation (initialisation): every camera pair proposes a point by DLT; the
+/// proposal that reprojects within `inlier_px` in the most cameras wins and is re-triangulated from those
+/// inliers. Unlike the pairwise mean of [`triangulate`], one wrong detection cannot drag the point.
+pub fn triangulate_robust(input: &Input, threshold: f64, inlier_px: f64) -> Result<Vec<Vec<Option<[f64; 3]>>>, FteError> {
+    input.validate()?;
+    let mut out = Vec::with_capacity(input.n_frames());
+    for f in 0..input.n_frames() {
+        let ext = input.extrinsics(f)?;
+        let row = (0..input.skeleton.n_markers())
+            .map(|l| {
+                let obs: Vec<(usize, [f64; 2])> =
+                    (0..input.cameras.len()).filter_map(|c| Input::usable(&input.points[c][f][l], threshold).map(|uv| (c, uv))).collect();
+                let inliers = |x: [f64; 3]| -> (Vec<usize>, f64) {
+                    let mut v = vec![];
+                    let mut err = 0.0;
+                    for (k, &(c, uv)) in obs.iter().enumerate() {
+                        if let Some(p) = input.cameras[c].project(&ext[c], x) {
+                            let e = ((p[0] - uv[0]).powi(2) + (p[1] - uv[1]).powi(2)).sqrt();
+                            if e < inlier_px {
+                                v.push(k);
+                                err += e;
+                            }
+                        }
+                    }
+                    (v, err)
+                };
+                let mut best: Option<(Vec<usize>, f64)> = None;
+                for i in 0..obs.len() {
+                    for j in i + 1..obs.len() {
+                        let views = [(&input.cameras[obs[i].0], &ext[obs[i].0], obs[i].1), (&input.cameras[obs[j].0], &ext[obs[j].0], obs[j].1)];
+                        let Some(x) = acinonyx_camera::triangulate_dlt(&views) else { continue };
+                        let (v, e) = inliers(x);
+                        let better = match &best {
+                            None => v.len() >= 2,
+                            Some((bv, be)) => v.len() > bv.len() || (v.len() == bv.len() && e < *be),
+                        };
+                        if better {
+                            best = Some((v, e));
+                        }
+                    }
+                }
+                let (v, _) = best?;
+                let views: Vec<(&Camera, &Extrinsics, [f64; 2])> = v.iter().map(|&k| (&input.cameras[obs[k].0], &ext[obs[k].0], obs[k].1)).collect();
+                acinonyx_camera::triangulate_dlt(&views)
+            })
+            .collect();
+        out.push(row);
+    }
+    Ok(out)
+}
+
 fn median(v: &mut [f64]) -> Option<f64> {
     if v.is_empty() {
         return None;
@@ -244,6 +295,12 @@ fn rotz(a: f64, v: [f64; 3]) -> [f64; 3] {
     [c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]]
 }
 
+/// Trunk height while running as a fraction of its height with straight legs (cheetah footage: the
+/// rear-torso centre runs at 0.44–0.57 m with legs of about 0.8 m).
+pub const RUNNING_CROUCH: f64 = 0.6;
+/// Ray–plane intersections farther than this (m) are discarded in the monocular initialisation.
+pub const MAX_MONOCULAR_RANGE: f64 = 60.0;
+
 /// Initial coordinates from the data alone (no ground truth): see the crate documentation.
 pub fn initialise(input: &Input, opts: &Options) -> Result<(Vec<Vec<f64>>, Option<Summary>), FteError> {
     input.validate()?;
@@ -253,7 +310,7 @@ pub fn initialise(input: &Input, opts: &Options) -> Result<(Vec<Vec<f64>>, Optio
     let t: Vec<f64> = input.frames.iter().map(|&f| f as f64).collect();
     let root = sk.root_position();
     if input.cameras.len() >= 2 {
-        let tri = triangulate(input, opts.likelihood_threshold)?;
+        let tri = triangulate_robust(input, opts.likelihood_threshold, 20.0)?;
         // Track of the per-frame median of triangulated markers → heading from its motion.
         let mut tt = vec![];
         let mut cen = [vec![], vec![], vec![]];
@@ -305,32 +362,51 @@ pub fn initialise(input: &Input, opts: &Options) -> Result<(Vec<Vec<f64>>, Optio
         for (f, row) in tri.iter().enumerate() {
             let targets: Vec<(usize, [f64; 3])> = row.iter().enumerate().filter_map(|(l, x)| x.map(|x| (l, x))).collect();
             if !targets.is_empty() {
-                p.add_residual_block("targets", Box::new(MarkerTargets { skeleton: sk.clone(), targets, scale: 0.05 }), Some(loss.clone()), &[blocks[f]]);
+                p.add_residual_block("targets", Box::new(MarkerTargets { skeleton: sk.clone(), targets, scale: 0.02 }), Some(loss.clone()), &[blocks[f]]);
             }
         }
-        add_model(&mut p, input, &blocks);
+        add_model(&mut p, input, &blocks)?;
         let s = p.solve(&SolverOptions { max_iterations: 30, function_tolerance: 1e-4, ..Default::default() });
         let q = blocks.iter().map(|&b| p.block(b).to_vec()).collect();
         Ok((q, Some(s)))
     } else {
-        // Monocular: trunk ray ∩ plane at the trunk marker's standing height.
+        // Monocular: place the trunk marker on its viewing ray. Depth comes from the ray ∩ a plane at the
+        // trunk's running height where the ray is steep enough, else from the apparent length of the trunk
+        // segments (neck_base–spine–tail_base: known 3-D length, image length in px).
         let cam = &input.cameras[0];
-        let h = input.ground_z + zp.root_height + zp.offsets[zp.trunk][2];
+        let h = input.ground_z + RUNNING_CROUCH * (zp.root_height + zp.offsets[zp.trunk][2]);
+        let segs: Vec<(usize, usize, f64)> = [("neck_base", "spine"), ("spine", "tail_base"), ("neck_base", "tail_base")]
+            .iter()
+            .filter_map(|(a, b)| {
+                let (i, j) = (sk.marker_index(a)?, sk.marker_index(b)?);
+                let (p, q) = (zp.offsets[i], zp.offsets[j]);
+                Some((i, j, ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()))
+            })
+            .collect();
+        let focal = 0.5 * (cam.intrinsics.fx + cam.intrinsics.fy);
         let (mut tt, mut xs) = (vec![], [vec![], vec![], vec![]]);
         for f in 0..nf {
             let Some(uv) = Input::usable(&input.points[0][f][zp.trunk], opts.likelihood_threshold) else { continue };
             let ext = input.extrinsics(f)?[0];
             let Some(n) = cam.undistort(uv) else { continue };
-            // Ray X = C + s·Rᵀ(n, 1).
+            // Ray X = C + s·Rᵀ(n, 1); s is the camera-frame depth.
             let c = ext.centre();
             let d = [0, 1, 2].map(|k| ext.r[0][k] * n[0] + ext.r[1][k] * n[1] + ext.r[2][k]);
-            if d[2].abs() < 1e-9 {
-                continue;
-            }
-            let s = (h - c[2]) / d[2];
-            if s <= 0.0 {
-                continue;
-            }
+            let norm = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            let plane = (d[2].abs() > 0.25 * norm).then(|| (h - c[2]) / d[2]).filter(|&s| s > 0.0 && s * norm < MAX_MONOCULAR_RANGE);
+            let size = {
+                let mut est: Vec<f64> = segs
+                    .iter()
+                    .filter_map(|&(i, j, len)| {
+                        let a = Input::usable(&input.points[0][f][i], opts.likelihood_threshold)?;
+                        let b = Input::usable(&input.points[0][f][j], opts.likelihood_threshold)?;
+                        let px = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+                        (px > 10.0).then(|| focal * len / px)
+                    })
+                    .collect();
+                median(&mut est).filter(|&s| s * norm < MAX_MONOCULAR_RANGE)
+            };
+            let Some(s) = plane.or(size) else { continue };
             tt.push(t[f]);
             for k in 0..3 {
                 xs[k].push(c[k] + s * d[k]);
@@ -362,16 +438,18 @@ pub fn initialise(input: &Input, opts: &Options) -> Result<(Vec<Vec<f64>>, Optio
     }
 }
 
-fn add_model(p: &mut Problem, input: &Input, blocks: &[usize]) {
-    let model = ConstantAcceleration::new(input.skeleton.sigmas(), input.fps);
+fn add_model(p: &mut Problem, input: &Input, blocks: &[usize]) -> Result<(), FteError> {
+    let (rows, sigma) = input.skeleton.model_map().map_err(|e| FteError::Input(e.to_string()))?;
+    let (rows, sigma) = (Arc::new(rows), Arc::new(sigma));
     for n in 3..blocks.len() {
         p.add_residual_block(
             "model",
-            Box::new(ConstantAcceleration { fps2: model.fps2, sigma: model.sigma.clone(), modelled: model.modelled.clone() }),
+            Box::new(ConstantAcceleration { fps2: input.fps * input.fps, rows: rows.clone(), sigma: sigma.clone() }),
             None,
             &[blocks[n - 3], blocks[n - 2], blocks[n - 1], blocks[n]],
         );
     }
+    Ok(())
 }
 
 /// A built FTE problem: the solver problem plus the bookkeeping to read results back.
@@ -420,7 +498,7 @@ pub fn build(input: &Input, opts: &Options, q0: &[Vec<f64>]) -> Result<FteProble
             );
         }
     }
-    add_model(&mut p, input, &blocks);
+    add_model(&mut p, input, &blocks)?;
     Ok(FteProblem { problem: p, blocks, used, dropped })
 }
 
@@ -475,15 +553,14 @@ pub fn stats(v: &[f64]) -> Option<(f64, f64, f64)> {
 /// (model term, measurement term).
 pub fn acinoset_objective(input: &Input, q: &[Vec<f64>], threshold: f64, loss: &RedescendingLoss) -> Result<(f64, f64), FteError> {
     let sk = &input.skeleton;
-    let sig = sk.sigmas();
+    let (rows, sig) = sk.model_map().map_err(|e| FteError::Input(e.to_string()))?;
     let fps2 = input.fps * input.fps;
     let mut model = 0.0;
     for n in 3..q.len() {
-        for p in 0..sk.n_coords() {
-            if sig[p] > 0.0 {
-                let d = q[n][p] - 3.0 * q[n - 1][p] + 3.0 * q[n - 2][p] - q[n - 3][p];
-                model += (d * fps2 / sig[p]).powi(2);
-            }
+        for (row, s) in rows.iter().zip(&sig) {
+            let x = |k: usize| row.iter().zip(&q[n - k]).map(|(a, b)| a * b).sum::<f64>();
+            let d = x(0) - 3.0 * x(1) + 3.0 * x(2) - x(3);
+            model += (d * fps2 / s).powi(2);
         }
     }
     let mut meas = 0.0;

@@ -85,6 +85,80 @@ impl CostFunction for PosePriorBlock {
     }
 }
 
+/// The GMM pose prior as its **exact** negative log-likelihood, in a least-squares form whose objective,
+/// gradient and Gauss–Newton curvature are those of the mixture (parameter block: one frame's 28
+/// coordinates).
+///
+/// With the responsibilities `γ_j(x)` at the current point, the residuals are
+/// `r_j = √(w γ_j/2)·U_j(x[6..28] − μ_j)` for every component (22·K residuals) plus one constant-Jacobian
+/// residual `r_c = √(w (Σ_j γ_j c_j − H(γ) + K))`, `H` the entropy of γ and `K = −min_j c_j + ln K_comp`
+/// (so `r_c² ≥ 0`). Since `NLL = Σ_j γ_j (c_j + ½‖U_j(x − μ_j)‖²) − H(γ)`, `Σ r² = w·(NLL(x) + K)`
+/// exactly, and `2 Jᵀr = w Σ_j γ_j U_jᵀ U_j (x − μ_j) = w ∇NLL` exactly (γ enters only through the
+/// constant part, whose derivative the solver does not need because the remainder already carries the
+/// full gradient); the curvature `w Σ_j γ_j U_jᵀU_j` is positive definite. The per-residual Jacobians are
+/// therefore not those of each residual taken alone (a residual-wise finite-difference check does not
+/// apply; the tests check the objective and its gradient).
+pub struct ExactPosePriorBlock {
+    pose: Arc<PosePrior>,
+    weight: f64,
+    offset: f64,
+}
+
+impl ExactPosePriorBlock {
+    /// A block with weight `weight` (1 = the paper's).
+    pub fn new(pose: Arc<PosePrior>, weight: f64) -> Self {
+        let k = pose.n_components();
+        let offset = -(0..k).map(|j| pose.component_constant(j)).fold(f64::INFINITY, f64::min) + (k as f64).ln();
+        ExactPosePriorBlock { pose, weight, offset }
+    }
+    /// The constant `K` added to the NLL (before the weight).
+    pub fn offset(&self) -> f64 {
+        self.offset
+    }
+}
+
+impl CostFunction for ExactPosePriorBlock {
+    fn num_residuals(&self) -> usize {
+        POSE_DIM * self.pose.n_components() + 1
+    }
+    fn evaluate(&self, params: &[&[f64]], r: &mut [f64], jac: Option<&mut [Vec<f64>]>) -> bool {
+        let x = PosePriorBlock::pose_of(params);
+        let k = self.pose.n_components();
+        let gamma = self.pose.responsibilities(&x);
+        let mut constant = self.offset;
+        for (j, &g) in gamma.iter().enumerate() {
+            constant += g * self.pose.component_constant(j);
+            if g > 0.0 {
+                constant += g * g.ln();
+            }
+            let s = (0.5 * self.weight * g).sqrt();
+            let w = self.pose.whitened_residual(j, &x);
+            for (ri, wi) in r[j * POSE_DIM..(j + 1) * POSE_DIM].iter_mut().zip(&w) {
+                *ri = s * wi;
+            }
+        }
+        r[k * POSE_DIM] = (self.weight * constant.max(0.0)).sqrt();
+        if let Some(jac) = jac {
+            let jb = &mut jac[0];
+            jb.fill(0.0);
+            for (j, &g) in gamma.iter().enumerate() {
+                let s = (0.5 * self.weight * g).sqrt();
+                let u = self.pose.precision_cholesky(j);
+                for a in 0..POSE_DIM {
+                    let row = (j * POSE_DIM + a) * N_COORDS + POSE_OFFSET;
+                    for b in a..POSE_DIM {
+                        jb[row + b] = s * u[a][b];
+                    }
+                }
+            }
+        }
+        r.iter().all(|v| v.is_finite())
+    }
+    fn reported_cost(&self, params: &[&[f64]]) -> Option<f64> {
+        Some(self.weight * self.pose.nll(&PosePriorBlock::pose_of(params)))
+    }
+}
+
 /// Linear-regression motion prior for frame `k` (parameter blocks: frames `k−W, …, k−1, k`, 28
 /// coordinates each). Residual `√w·s_p/σ_p`, `s = x_k − (Σ_lag W_lag x_{k−W+lag} + b)`.
 pub struct MotionPriorBlock {
@@ -146,12 +220,15 @@ pub struct PriorTerms {
     pub pose_weight: f64,
     /// Weight of the motion term.
     pub motion_weight: f64,
+    /// Pose term form: false = max-mixture surrogate ([`PosePriorBlock`]), true = exact NLL
+    /// ([`ExactPosePriorBlock`]).
+    pub exact_pose: bool,
 }
 
 impl Default for PriorTerms {
     /// Both terms at the paper's weight 1.
     fn default() -> Self {
-        PriorTerms { pose: true, motion: true, pose_weight: 1.0, motion_weight: 1.0 }
+        PriorTerms { pose: true, motion: true, pose_weight: 1.0, motion_weight: 1.0, exact_pose: false }
     }
 }
 
@@ -182,7 +259,12 @@ pub fn add_priors(fp: &mut FteProblem, skeleton: &Skeleton, prior: &Prior, terms
     if terms.pose {
         let pose = Arc::new(prior.pose.clone());
         for &b in &fp.blocks {
-            fp.problem.add_residual_block("pose_prior", Box::new(PosePriorBlock::new(pose.clone(), terms.pose_weight)), None, &[b]);
+            let block: Box<dyn CostFunction> = if terms.exact_pose {
+                Box::new(ExactPosePriorBlock::new(pose.clone(), terms.pose_weight))
+            } else {
+                Box::new(PosePriorBlock::new(pose.clone(), terms.pose_weight))
+            };
+            fp.problem.add_residual_block("pose_prior", block, None, &[b]);
         }
     }
     if terms.motion {

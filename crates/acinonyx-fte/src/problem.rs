@@ -99,42 +99,37 @@ impl CostFunction for FrameMeasurements {
 }
 
 /// Constant-acceleration model: with backward-Euler velocities and accelerations,
-/// `slack_n = ddx_n − ddx_{n−1} = (x_n − 3x_{n−1} + 3x_{n−2} − x_{n−3})·fps²`, residual `slack/σ_p` for
-/// every coordinate with σ_p > 0. Parameter blocks: q of frames n−3, n−2, n−1, n.
+/// `slack_n = ddx_n − ddx_{n−1} = (x_n − 3x_{n−1} + 3x_{n−2} − x_{n−3})·fps²`, residual `slack/σ_i` for
+/// every modelled quantity x_i = rows_i · q (the skeleton's [`Skeleton::model_map`]: the coordinates
+/// themselves, or absolute link angles). Parameter blocks: q of frames n−3, n−2, n−1, n.
 pub struct ConstantAcceleration {
     /// fps².
     pub fps2: f64,
-    /// Model σ per coordinate (0 = not modelled).
-    pub sigma: Vec<f64>,
-    /// Indices of modelled coordinates.
-    pub modelled: Vec<usize>,
-}
-
-impl ConstantAcceleration {
-    /// For a skeleton's σ at a frame rate.
-    pub fn new(sigma: Vec<f64>, fps: f64) -> Self {
-        let modelled = (0..sigma.len()).filter(|&i| sigma[i] > 0.0).collect();
-        ConstantAcceleration { fps2: fps * fps, sigma, modelled }
-    }
+    /// Linear map from coordinates to modelled quantities.
+    pub rows: Arc<Vec<Vec<f64>>>,
+    /// Model σ per quantity (> 0).
+    pub sigma: Arc<Vec<f64>>,
 }
 
 const THIRD_DIFF: [f64; 4] = [-1.0, 3.0, -3.0, 1.0];
 
 impl CostFunction for ConstantAcceleration {
     fn num_residuals(&self) -> usize {
-        self.modelled.len()
+        self.rows.len()
     }
     fn evaluate(&self, params: &[&[f64]], r: &mut [f64], jac: Option<&mut [Vec<f64>]>) -> bool {
-        let p = self.sigma.len();
-        for (i, &c) in self.modelled.iter().enumerate() {
-            let d: f64 = (0..4).map(|k| THIRD_DIFF[k] * params[k][c]).sum();
-            r[i] = d * self.fps2 / self.sigma[c];
+        let p = params[0].len();
+        for (i, row) in self.rows.iter().enumerate() {
+            let d: f64 = (0..4).map(|k| THIRD_DIFF[k] * row.iter().zip(params[k]).map(|(a, b)| a * b).sum::<f64>()).sum();
+            r[i] = d * self.fps2 / self.sigma[i];
         }
         if let Some(j) = jac {
             for (k, jk) in j.iter_mut().enumerate() {
-                jk.fill(0.0);
-                for (i, &c) in self.modelled.iter().enumerate() {
-                    jk[i * p + c] = THIRD_DIFF[k] * self.fps2 / self.sigma[c];
+                for (i, row) in self.rows.iter().enumerate() {
+                    let f = THIRD_DIFF[k] * self.fps2 / self.sigma[i];
+                    for c in 0..p {
+                        jk[i * p + c] = f * row[c];
+                    }
                 }
             }
         }

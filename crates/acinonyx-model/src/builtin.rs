@@ -27,6 +27,7 @@ fn link(name: &str, parent: Option<&str>, origin: [f64; 3]) -> LinkSpec {
         mass: None,
         com: [0.0; 3],
         inertia: None,
+        angle_sigma: None,
     }
 }
 fn marker(name: &str, link: &str, offset: [f64; 3], sigma_px: f64) -> MarkerSpec {
@@ -327,6 +328,29 @@ pub fn cheetah24(animal: &str) -> Skeleton {
     links.extend(fl);
     links.extend(fr);
     links.extend([ubl, lbl, ubr, lbr, hbl, hbr]);
+    // The paper's constant-acceleration σ of the absolute angles (process_sigma_Q_54), in link order.
+    let angle_sigma: [[f64; 3]; 17] = [
+        [13.0, 9.0, 26.0],
+        [10.0, 53.0, 34.0],
+        [32.0, 18.0, 12.0],
+        [0.0, 90.0, 43.0],
+        [0.0, 118.0, 51.0],
+        [0.0, 247.0, 0.0],
+        [0.0, 186.0, 0.0],
+        [0.0, 91.0, 0.0],
+        [0.0, 194.0, 0.0],
+        [0.0, 164.0, 0.0],
+        [0.0, 91.0, 0.0],
+        [0.0, 295.0, 0.0],
+        [0.0, 243.0, 0.0],
+        [0.0, 334.0, 0.0],
+        [0.0, 149.0, 0.0],
+        [0.0, 132.0, 0.0],
+        [0.0, 132.0, 0.0],
+    ];
+    for (l, s) in links.iter_mut().zip(angle_sigma) {
+        l.angle_sigma = Some(s);
+    }
     let sig = [1.20, 1.24, 1.18, 2.08, 2.04, 2.52, 2.73, 1.83, 3.47, 2.75, 2.69, 2.24, 3.40, 2.91, 2.85, 2.27, 3.26, 2.76, 2.33, 2.40, 3.53, 2.69, 2.49, 2.34];
     let (lh_f, lh_b) = (p.front[2].length, p.back[2].length);
     let m = |i: usize, name: &str, link: &str, offset: [f64; 3]| marker(name, link, offset, 2.0 * sig[i]);

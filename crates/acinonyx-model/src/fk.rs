@@ -175,6 +175,74 @@ impl Skeleton {
         self.frames(q).euler
     }
 
+    /// The quantities the constant-acceleration model acts on, as a linear map of the coordinates:
+    /// `(rows, sigma)` with quantity i = Σ_p rows[i][p]·q_p and model σ_i > 0. For the relative convention
+    /// these are the coordinates with σ > 0. For the euler-difference convention with link `angle_sigma`,
+    /// the root position coordinates and the modelled absolute link angles — linear in q because every
+    /// modelled angle is a sum of coordinate differences (checked; angles that follow from joint
+    /// constraints must have σ = 0).
+    pub fn model_map(&self) -> Result<(Vec<Vec<f64>>, Vec<f64>), crate::spec::SkeletonError> {
+        let p = self.n_coords();
+        let abs = self.spec.convention == crate::spec::Convention::EulerDifference && self.spec.links.iter().any(|l| l.angle_sigma.is_some());
+        if !abs {
+            let sig = self.sigmas();
+            let rows = (0..p).filter(|&i| sig[i] > 0.0).map(|i| (0..p).map(|j| if i == j { 1.0 } else { 0.0 }).collect()).collect();
+            return Ok((rows, sig.into_iter().filter(|&s| s > 0.0).collect()));
+        }
+        let mut rows = vec![];
+        let mut sigma = vec![];
+        let sig = self.sigmas();
+        for r in self.root_position() {
+            if sig[r.index] > 0.0 {
+                let mut row = vec![0.0; p];
+                row[r.index] = r.sign;
+                rows.push(row);
+                sigma.push(sig[r.index]);
+            }
+        }
+        // Jacobian of the absolute angles at two points: equal iff linear.
+        let jac_at = |q: &[f64]| -> Vec<[Vec<f64>; 3]> {
+            (0..p)
+                .map(|j| {
+                    let h = 1e-6;
+                    let mut a = q.to_vec();
+                    let mut b = q.to_vec();
+                    a[j] += h;
+                    b[j] -= h;
+                    let (ea, eb) = (self.absolute_euler(&a), self.absolute_euler(&b));
+                    [0, 1, 2].map(|k| ea.iter().zip(&eb).map(|(x, y)| (x[k] - y[k]) / (2.0 * h)).collect())
+                })
+                .collect()
+        };
+        let mut q0 = vec![0.0; p];
+        let mut q1 = vec![0.1; p];
+        for r in self.root_position() {
+            q0[r.index] = 0.0;
+            q1[r.index] = 0.0;
+        }
+        let (j0, j1) = (jac_at(&q0), jac_at(&q1));
+        for (l, link) in self.spec.links.iter().enumerate() {
+            let Some(s) = link.angle_sigma else { continue };
+            for k in 0..3 {
+                if s[k] <= 0.0 {
+                    continue;
+                }
+                let row: Vec<f64> = (0..p).map(|j| j0[j][k][l].round()).collect();
+                let linear = (0..p).all(|j| (j0[j][k][l] - row[j]).abs() < 1e-6 && (j1[j][k][l] - row[j]).abs() < 1e-6);
+                if !linear {
+                    return Err(crate::spec::SkeletonError::Invalid {
+                        context: self.name().to_string(),
+                        field: format!("links[{l}].angle_sigma[{k}]"),
+                        message: "this absolute angle follows from a joint constraint (not a sum of coordinates); give it σ = 0".into(),
+                    });
+                }
+                rows.push(row);
+                sigma.push(s[k]);
+            }
+        }
+        Ok((rows, sigma))
+    }
+
     /// Marker positions and their Jacobian with respect to `q`: `jac[(3·l + k)·P + p] = ∂x_{l,k}/∂q_p`.
     /// Exact (forward-mode automatic differentiation).
     pub fn markers_with_jacobian(&self, q: &[f64], pos: &mut [[f64; 3]], jac: &mut [f64]) {

@@ -131,6 +131,11 @@ pub struct LinkSpec {
     /// Principal moments of inertia about the COM along the link axes (kg m²).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub inertia: Option<[f64; 3]>,
+    /// `euler-difference` convention: model σ of the link's absolute (φ, θ, ψ) for the constant-acceleration
+    /// model (0 = unmodelled). When any link has it, the model acts on these absolute angles (as the
+    /// monocular paper does) instead of on the angle coordinates.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub angle_sigma: Option<[f64; 3]>,
 }
 
 /// A marker (keypoint) fixed in a link frame.
