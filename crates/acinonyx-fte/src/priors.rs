@@ -348,6 +348,41 @@ mod tests {
     }
 
     #[test]
+    fn exact_pose_block_objective_and_gradient_are_the_nll() {
+        let mut rng = Lcg(13);
+        let pose = Arc::new(mixture(&mut rng, 4));
+        let w = 1.7;
+        let block = ExactPosePriorBlock::new(pose.clone(), w);
+        for _ in 0..5 {
+            let x = state(&mut rng);
+            let xp: [f64; POSE_DIM] = std::array::from_fn(|i| x[POSE_OFFSET + i]);
+            let m = block.num_residuals();
+            let mut r = vec![0.0; m];
+            let mut jac = vec![vec![0.0; m * N_COORDS]];
+            assert!(block.evaluate(&[&x], &mut r, Some(&mut jac)));
+            // Σ r² = w (NLL + K).
+            let (nll, grad) = pose.nll_and_grad(&xp);
+            let sq: f64 = r.iter().map(|v| v * v).sum();
+            assert!((sq - w * (nll + block.offset())).abs() < 1e-9 * sq.max(1.0), "{sq} vs {nll}");
+            assert_eq!(block.reported_cost(&[&x]), Some(w * nll));
+            // 2 Jᵀ r = w ∇NLL, against the analytic gradient and central differences of the NLL.
+            for c in 0..N_COORDS {
+                let g: f64 = 2.0 * (0..m).map(|i| jac[0][i * N_COORDS + c] * r[i]).sum::<f64>();
+                let want = if c >= POSE_OFFSET { w * grad[c - POSE_OFFSET] } else { 0.0 };
+                assert!((g - want).abs() < 1e-9 * want.abs().max(1.0), "coordinate {c}: {g} vs {want}");
+                if c >= POSE_OFFSET {
+                    let h = 1e-6;
+                    let (mut a, mut b) = (xp, xp);
+                    a[c - POSE_OFFSET] += h;
+                    b[c - POSE_OFFSET] -= h;
+                    let fd = w * (pose.nll(&a) - pose.nll(&b)) / (2.0 * h);
+                    assert!((g - fd).abs() < 1e-5 * fd.abs().max(1.0), "coordinate {c}: {g} vs FD {fd}");
+                }
+            }
+        }
+    }
+
+    #[test]
     fn motion_block_jacobian_and_residual() {
         let mut rng = Lcg(11);
         let m = Arc::new(motion(&mut rng, 3));
