@@ -184,6 +184,9 @@ pub fn run(a: &DemoArgs) -> Result<()> {
             max_iterations: 100,
             outlier_px: None,
             init_states: None,
+            prior: None,
+            no_pose_prior: false,
+            no_motion_prior: false,
             no_plots: false,
         };
         let rec = reconstruct(&args)?;

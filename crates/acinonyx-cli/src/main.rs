@@ -108,6 +108,16 @@ struct ReconstructArgs {
     /// (px) and solve again.
     #[arg(long)]
     outlier_px: Option<f64>,
+    /// Data-driven prior file (`acinonyx prior train`): adds the GMM pose prior and the linear motion
+    /// prior (cheetah-24 skeleton).
+    #[arg(long)]
+    prior: Option<PathBuf>,
+    /// With --prior: leave the pose prior out (ablation).
+    #[arg(long)]
+    no_pose_prior: bool,
+    /// With --prior: leave the motion prior out (ablation).
+    #[arg(long)]
+    no_motion_prior: bool,
     /// Warm start from a states.csv (e.g. an earlier reconstruction) instead of the data-driven initialisation.
     #[arg(long)]
     init_states: Option<PathBuf>,
@@ -207,7 +217,19 @@ fn reconstruct(a: &ReconstructArgs) -> Result<Reconstruction> {
                 None => acinonyx_fte::initialise(&input, &options)?,
             };
             let init_s = t0.elapsed().as_secs_f64() - load_seconds;
+            let prior = match &a.prior {
+                Some(p) => Some(acinonyx_prior::Prior::read(p).with_context(|| format!("{}: cannot load the prior", p.display()))?),
+                None => None,
+            };
+            let terms = acinonyx_fte::priors::PriorTerms { pose: !a.no_pose_prior, motion: !a.no_motion_prior, ..Default::default() };
+            let add_priors = |fp: &mut acinonyx_fte::FteProblem| -> Result<()> {
+                if let Some(prior) = &prior {
+                    acinonyx_fte::priors::add_priors(fp, &skeleton, prior, &terms)?;
+                }
+                Ok(())
+            };
             let mut fp = acinonyx_fte::build(&input, &options, &q0)?;
+            add_priors(&mut fp)?;
             let ts = Instant::now();
             let s = fp.problem.solve_with_callback(&options.solver, |it| {
                 pb.set_position(it.iteration as u64 + 1);
@@ -220,6 +242,7 @@ fn reconstruct(a: &ReconstructArgs) -> Result<Reconstruction> {
                 let pos: Vec<Vec<[f64; 3]>> = q.iter().map(|qf| skeleton.markers(qf)).collect();
                 let (input2, removed) = acinonyx_fte::without_gross_outliers(&input, &pos, px)?;
                 fp = acinonyx_fte::build(&input2, &options, &q)?;
+                add_priors(&mut fp)?;
                 let s2 = fp.problem.solve(&options.solver);
                 eprintln!("second pass without {removed} points beyond {px} px: {} iterations", s2.iterations);
                 q = fp.blocks.iter().map(|&b| fp.problem.block(b).to_vec()).collect();
@@ -229,6 +252,7 @@ fn reconstruct(a: &ReconstructArgs) -> Result<Reconstruction> {
             let (m_model, m_meas) = acinonyx_fte::acinoset_objective(&input, &q, a.likelihood, &options.loss)?;
             let sj = json!({
                 "method": "fte",
+                "prior": a.prior.as_ref().map(|p| json!({"file": p.display().to_string(), "pose": !a.no_pose_prior, "motion": !a.no_motion_prior})),
                 "iterations": s.iterations,
                 "accepted_steps": s.accepted_steps,
                 "stop_reason": s.termination,
