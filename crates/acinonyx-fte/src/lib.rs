@@ -57,7 +57,7 @@ impl Default for Options {
         Options {
             likelihood_threshold: 0.5,
             loss: RedescendingLoss::default(),
-            solver: SolverOptions { max_iterations: 100, function_tolerance: 1e-12, ..Default::default() },
+            solver: SolverOptions { max_iterations: 100, function_tolerance: 1e-7, ..Default::default() },
         }
     }
 }
