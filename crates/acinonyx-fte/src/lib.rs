@@ -13,6 +13,9 @@
 //! trunk marker's viewing ray intersected with a plane at the marker's standing height above the ground,
 //! a straight-line fit of that track, and the heading from its direction of motion.
 
+// Index loops over frames, cameras and markers mirror the formulas of the reference documents.
+#![allow(clippy::needless_range_loop)]
+
 pub mod priors;
 pub mod problem;
 

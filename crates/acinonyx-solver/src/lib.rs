@@ -470,10 +470,10 @@ impl Problem {
             }
             let mut rhs: Vec<f64> = g.iter().map(|v| -v).collect();
             for j in 0..n {
-                for p in pat.col_ptr[j]..pat.col_ptr[j + 1] {
-                    let i = pat.row_idx[p];
+                let (lo, hi) = (pat.col_ptr[j], pat.col_ptr[j + 1]);
+                for (v, &i) in hd[lo..hi].iter_mut().zip(&pat.row_idx[lo..hi]) {
                     if active[i] || active[j] {
-                        hd[p] = if i == j { 1.0 } else { 0.0 };
+                        *v = if i == j { 1.0 } else { 0.0 };
                     }
                 }
                 if active[j] {
@@ -672,11 +672,11 @@ fn sym_lower_matvec(pat: &Pattern, h: &[f64], x: &[f64]) -> Vec<f64> {
     let n = x.len();
     let mut y = vec![0.0; n];
     for j in 0..n {
-        for p in pat.col_ptr[j]..pat.col_ptr[j + 1] {
-            let i = pat.row_idx[p];
-            y[i] += h[p] * x[j];
+        let (lo, hi) = (pat.col_ptr[j], pat.col_ptr[j + 1]);
+        for (hv, &i) in h[lo..hi].iter().zip(&pat.row_idx[lo..hi]) {
+            y[i] += hv * x[j];
             if i != j {
-                y[j] += h[p] * x[i];
+                y[j] += hv * x[i];
             }
         }
     }
