@@ -44,9 +44,9 @@ struct Args {
     /// Maximum solver iterations.
     #[arg(long, default_value_t = 100)]
     max_iterations: usize,
-    /// Solver relative function tolerance.
-    #[arg(long, default_value_t = 1e-12)]
-    function_tolerance: f64,
+    /// Solver relative function tolerance (default: acinonyx_fte::Options' default).
+    #[arg(long)]
+    function_tolerance: Option<f64>,
     /// Initialisation: `lead` (acinonyx_fte::initialise: trunk ray ∩ standing-height plane) or `scale`
     /// (depth along the trunk ray from the apparent neck–tail length; see [`scale_init`]).
     #[arg(long, default_value = "lead")]
@@ -54,9 +54,10 @@ struct Args {
     /// Degree (1 or 2) of the robust polynomial fitted in time to the `scale` initialisation's root track.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u8).range(1..=2))]
     init_degree: u8,
-    /// Pose prior as the exact mixture NLL (ExactPosePriorBlock) instead of the max-mixture surrogate.
+    /// Pose prior as the max-mixture surrogate (PosePriorBlock) instead of the exact mixture NLL
+    /// (ExactPosePriorBlock, the default).
     #[arg(long)]
-    exact_pose: bool,
+    max_mixture: bool,
     /// Only these configurations (none, pose, motion, both).
     #[arg(long, value_delimiter = ',', default_value = "none,pose,motion,both")]
     configs: Vec<String>,
@@ -73,20 +74,53 @@ struct Trial {
 /// Loads a trial as `acinonyx reconstruct --cameras <monocular camera>` does.
 fn load(dir: &Path) -> Result<Trial> {
     let meta = acinonyx_io::read_metadata(dir.join("metadata.json"))?;
-    let cam = meta.monocular_camera.clone().with_context(|| format!("{}: metadata.json has no monocular_camera", dir.display()))?;
-    let opts = acinonyx_io::TrialOptions { cameras: Some(vec![cam]), ..Default::default() };
+    let cam = meta
+        .monocular_camera
+        .clone()
+        .with_context(|| format!("{}: metadata.json has no monocular_camera", dir.display()))?;
+    let opts = acinonyx_io::TrialOptions {
+        cameras: Some(vec![cam]),
+        ..Default::default()
+    };
     let trial = acinonyx_io::load_trial(dir, &opts)?;
-    let (start, end) = trial.metadata.frame_range().unwrap_or_else(|| trial.frame_range());
+    let (start, end) = trial
+        .metadata
+        .frame_range()
+        .unwrap_or_else(|| trial.frame_range());
     let trial = trial.cut(start, end)?;
     let animal = trial.metadata.animal.clone();
-    let skel = trial.metadata.skeleton.clone().unwrap_or_else(|| "cheetah-24".into());
-    let skeleton = Arc::new(acinonyx_model::builtin(&skel, animal.as_deref()).with_context(|| format!("unknown skeleton {skel}"))?);
-    let fps = trial.metadata.fps.with_context(|| format!("{}: no fps in metadata.json", dir.display()))?;
+    let skel = trial
+        .metadata
+        .skeleton
+        .clone()
+        .unwrap_or_else(|| "cheetah-24".into());
+    let skeleton = Arc::new(
+        acinonyx_model::builtin(&skel, animal.as_deref())
+            .with_context(|| format!("unknown skeleton {skel}"))?,
+    );
+    let fps = trial
+        .metadata
+        .fps
+        .with_context(|| format!("{}: no fps in metadata.json", dir.display()))?;
     let cameras = (0..trial.cameras.len())
         .map(|i| {
             let c = trial.scene_camera(i);
-            Camera::from_kdrt(trial.cameras[i].clone(), trial.scene.resolution, c.k, &c.d, c.r, c.t, ModelHint::Auto)
-                .with_context(|| format!("{}: camera {}", trial.scene.path.display(), trial.cameras[i]))
+            Camera::from_kdrt(
+                trial.cameras[i].clone(),
+                trial.scene.resolution,
+                c.k,
+                &c.d,
+                c.r,
+                c.t,
+                ModelHint::Auto,
+            )
+            .with_context(|| {
+                format!(
+                    "{}: camera {}",
+                    trial.scene.path.display(),
+                    trial.cameras[i]
+                )
+            })
         })
         .collect::<Result<Vec<_>>>()?;
     let markers = skeleton.marker_names();
@@ -94,13 +128,40 @@ fn load(dir: &Path) -> Result<Trial> {
     let mut points = vec![];
     for det in &trial.detections {
         let track = det.select_markers(&markers)?;
-        points.push(frames.iter().map(|&f| track.at(f).map(|r| r.to_vec()).unwrap_or_else(|| vec![None; markers.len()])).collect());
+        points.push(
+            frames
+                .iter()
+                .map(|&f| {
+                    track
+                        .at(f)
+                        .map(|r| r.to_vec())
+                        .unwrap_or_else(|| vec![None; markers.len()])
+                })
+                .collect(),
+        );
     }
     let ground_z = trial.metadata.ground_plane_height.unwrap_or(0.0);
-    let input = Input { skeleton, cameras: Arc::new(cameras), frames, fps, points, ground_z };
-    let reference = read_trajectory(&dir.join("reference/gt_multiview.json"), &ReadOptions::default())?;
-    let name = dir.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
-    Ok(Trial { name, paper_name: trial.metadata.trial.clone().unwrap_or_default(), input, reference })
+    let input = Input {
+        skeleton,
+        cameras: Arc::new(cameras),
+        frames,
+        fps,
+        points,
+        ground_z,
+    };
+    let reference = read_trajectory(
+        &dir.join("reference/gt_multiview.json"),
+        &ReadOptions::default(),
+    )?;
+    let name = dir
+        .file_name()
+        .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+    Ok(Trial {
+        name,
+        paper_name: trial.metadata.trial.clone().unwrap_or_default(),
+        input,
+        reference,
+    })
 }
 
 /// Metrics of one run.
@@ -117,7 +178,9 @@ struct Row {
 fn run(t: &Trial, prior: &Prior, terms: &PriorTerms, a: &Args) -> Result<(Trajectory, f64)> {
     let mut opts = Options::default();
     opts.solver.max_iterations = a.max_iterations;
-    opts.solver.function_tolerance = a.function_tolerance;
+    if let Some(tol) = a.function_tolerance {
+        opts.solver.function_tolerance = tol;
+    }
     let init = a.init.as_str();
     let t0 = Instant::now();
     let q0 = match init {
@@ -128,17 +191,34 @@ fn run(t: &Trial, prior: &Prior, terms: &PriorTerms, a: &Args) -> Result<(Trajec
     let mut fp = acinonyx_fte::build(&t.input, &opts, &q0)?;
     add_priors(&mut fp, &t.input.skeleton, prior, terms)?;
     let summary = fp.problem.solve(&opts.solver);
-    let q: Vec<Vec<f64>> = fp.blocks.iter().map(|&b| fp.problem.block(b).to_vec()).collect();
+    let q: Vec<Vec<f64>> = fp
+        .blocks
+        .iter()
+        .map(|&b| fp.problem.block(b).to_vec())
+        .collect();
     let seconds = t0.elapsed().as_secs_f64();
     eprintln!(
         "{} pose={} motion={}: {} iterations ({:?}), solve {:.3} s, total {:.3} s, cost {:.4e}",
-        t.name, terms.pose, terms.motion, summary.iterations, summary.termination, summary.seconds, seconds, summary.final_cost
+        t.name,
+        terms.pose,
+        terms.motion,
+        summary.iterations,
+        summary.termination,
+        summary.seconds,
+        seconds,
+        summary.final_cost
     );
     let sk = &t.input.skeleton;
     let positions = q.iter().map(|qf| sk.markers(qf)).collect();
-    let com = q.iter().map(|qf| sk.centre_of_mass(qf).unwrap_or([f64::NAN; 3])).collect();
+    let com = q
+        .iter()
+        .map(|qf| sk.centre_of_mass(qf).unwrap_or([f64::NAN; 3]))
+        .collect();
     let names = sk.marker_names().iter().map(|s| s.to_string()).collect();
-    let traj = Trajectory::new(t.input.frames.clone(), names, positions).with_com(com).with_fps(t.input.fps).with_source(&t.name);
+    let traj = Trajectory::new(t.input.frames.clone(), names, positions)
+        .with_com(com)
+        .with_fps(t.input.fps)
+        .with_source(&t.name);
     Ok((traj, seconds))
 }
 
@@ -170,8 +250,9 @@ fn robust_poly(t: &[f64], y: &[f64], deg: usize) -> Option<[f64; 3]> {
             for r in 0..n {
                 if r != col {
                     let f = a[r][col] / a[col][col];
-                    for c in col..4 {
-                        a[r][c] -= f * a[col][c];
+                    let pivot = a[col];
+                    for (x, p) in a[r][col..].iter_mut().zip(&pivot[col..]) {
+                        *x -= f * p;
                     }
                 }
             }
@@ -187,7 +268,10 @@ fn robust_poly(t: &[f64], y: &[f64], deg: usize) -> Option<[f64; 3]> {
     let mut sorted = res.clone();
     sorted.sort_by(f64::total_cmp);
     let mad = sorted[sorted.len() / 2].max(1e-9);
-    let keep: Vec<usize> = all.into_iter().filter(|&i| res[i] <= 3.0 * 1.4826 * mad).collect();
+    let keep: Vec<usize> = all
+        .into_iter()
+        .filter(|&i| res[i] <= 3.0 * 1.4826 * mad)
+        .collect();
     fit(&keep).or(Some(c))
 }
 
@@ -200,23 +284,33 @@ fn robust_poly(t: &[f64], y: &[f64], deg: usize) -> Option<[f64; 3]> {
 /// all joint angles 0. For cheetah-24 only (coordinates base_x, base_y, base_z, base_psi).
 fn scale_init(input: &Input, degree: usize) -> Result<Vec<Vec<f64>>> {
     let sk = &input.skeleton;
-    let idx = |n: &str| sk.marker_index(n).with_context(|| format!("scale init needs marker {n}"));
+    let idx = |n: &str| {
+        sk.marker_index(n)
+            .with_context(|| format!("scale init needs marker {n}"))
+    };
     let (spine, neck, tail) = (idx("spine")?, idx("neck_base")?, idx("tail_base")?);
     let q0 = vec![0.0; sk.n_coords()];
     let m0: Vec<[f64; 3]> = sk.markers(&q0);
-    let len = (0..3).map(|k| (m0[neck][k] - m0[tail][k]).powi(2)).sum::<f64>().sqrt();
+    let len = (0..3)
+        .map(|k| (m0[neck][k] - m0[tail][k]).powi(2))
+        .sum::<f64>()
+        .sqrt();
     let cam = &input.cameras[0];
     let (mut tt, mut xs) = (vec![], [vec![], vec![], vec![]]);
     for f in 0..input.frames.len() {
         let pts = &input.points[0][f];
         let get = |l: usize| pts[l].as_ref().and_then(|p| cam.undistort([p.x, p.y]));
-        let (Some(ns), Some(nn), Some(nt)) = (get(spine), get(neck), get(tail)) else { continue };
+        let (Some(ns), Some(nn), Some(nt)) = (get(spine), get(neck), get(tail)) else {
+            continue;
+        };
         let ell = ((nn[0] - nt[0]).powi(2) + (nn[1] - nt[1]).powi(2)).sqrt();
         if ell < 1e-6 {
             continue;
         }
         let depth = len / ell;
-        let ext = cam.extrinsics_at(input.frames[f]).context("camera pose missing")?;
+        let ext = cam
+            .extrinsics_at(input.frames[f])
+            .context("camera pose missing")?;
         let c = ext.centre();
         for k in 0..3 {
             let d = ext.r[0][k] * ns[0] + ext.r[1][k] * ns[1] + ext.r[2][k];
@@ -231,7 +325,10 @@ fn scale_init(input: &Input, degree: usize) -> Result<Vec<Vec<f64>>> {
         .map(|k| robust_poly(&tt, &xs[k], degree))
         .collect::<Option<_>>()
         .context("scale init: too few frames with spine, neck_base and tail_base")?;
-    let ci = |n: &str| sk.coord_index(n).with_context(|| format!("scale init needs coordinate {n}"));
+    let ci = |n: &str| {
+        sk.coord_index(n)
+            .with_context(|| format!("scale init needs coordinate {n}"))
+    };
     let (ix, iy, iz, ipsi) = (ci("base_x")?, ci("base_y")?, ci("base_z")?, ci("base_psi")?);
     let o = m0[spine];
     let mut prev_psi: Option<f64> = None;
@@ -243,15 +340,18 @@ fn scale_init(input: &Input, degree: usize) -> Result<Vec<Vec<f64>>> {
             // Heading = direction of motion; the zero pose faces −x, so ψ = heading + π, kept continuous
             // from frame to frame and started in [0, 2π).
             let v = [0, 1].map(|k| curves[k][1] + 2.0 * curves[k][2] * t);
-            let mut psi = (v[1].atan2(v[0]) + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI);
+            let mut psi =
+                (v[1].atan2(v[0]) + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI);
             if let Some(p) = prev_psi {
-                psi += ((p - psi) / (2.0 * std::f64::consts::PI)).round() * 2.0 * std::f64::consts::PI;
+                psi +=
+                    ((p - psi) / (2.0 * std::f64::consts::PI)).round() * 2.0 * std::f64::consts::PI;
             }
             prev_psi = Some(psi);
             let (s, co) = psi.sin_cos();
             let off = [co * o[0] - s * o[1], s * o[0] + co * o[1], o[2]];
             let mut q = q0.clone();
-            let p = [0, 1, 2].map(|k| curves[k][0] + curves[k][1] * t + curves[k][2] * t * t - off[k]);
+            let p =
+                [0, 1, 2].map(|k| curves[k][0] + curves[k][1] * t + curves[k][2] * t * t - off[k]);
             (q[ix], q[iy], q[iz], q[ipsi]) = (p[0], p[1], p[2], psi);
             q
         })
@@ -260,18 +360,43 @@ fn scale_init(input: &Input, degree: usize) -> Result<Vec<Vec<f64>>> {
 
 /// The paper's metrics per (trial, method) from paper_metrics_dev_trials.csv.
 fn paper_metrics(path: &Path) -> Result<Vec<(String, String, Row)>> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("{}: cannot read", path.display()))?;
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().context("empty file")?.split(',').collect();
-    let col = |n: &str| header.iter().position(|h| *h == n).with_context(|| format!("{}: no column {n}", path.display()));
-    let (ct, cm, c1, c2, c3, c4) = (col("trial")?, col("method")?, col("mpe_mm")?, col("mpjpe_mm")?, col("cve_mps")?, col("time_s")?);
+    let col = |n: &str| {
+        header
+            .iter()
+            .position(|h| *h == n)
+            .with_context(|| format!("{}: no column {n}", path.display()))
+    };
+    let (ct, cm, c1, c2, c3, c4) = (
+        col("trial")?,
+        col("method")?,
+        col("mpe_mm")?,
+        col("mpjpe_mm")?,
+        col("cve_mps")?,
+        col("time_s")?,
+    );
     let mut out = vec![];
     for (i, line) in lines.enumerate() {
         let f: Vec<&str> = line.split(',').collect();
         let num = |c: usize| -> Result<f64> {
-            f.get(c).and_then(|v| v.parse().ok()).with_context(|| format!("{}: line {}: column {} is not a number", path.display(), i + 2, header[c]))
+            f.get(c).and_then(|v| v.parse().ok()).with_context(|| {
+                format!(
+                    "{}: line {}: column {} is not a number",
+                    path.display(),
+                    i + 2,
+                    header[c]
+                )
+            })
         };
-        let row = Row { mpe: num(c1)?, mpjpe: num(c2)?, cve: num(c3)?, seconds: num(c4)? };
+        let row = Row {
+            mpe: num(c1)?,
+            mpjpe: num(c2)?,
+            cve: num(c3)?,
+            seconds: num(c4)?,
+        };
         out.push((f[ct].to_string(), f[cm].to_string(), row));
     }
     Ok(out)
@@ -287,14 +412,26 @@ fn mean(rows: &[Row]) -> Row {
     }
 }
 
-const COLOURS: [RGBColor; 4] = [RGBColor(120, 120, 200), RGBColor(200, 120, 60), RGBColor(60, 160, 90), RGBColor(200, 50, 50)];
+const COLOURS: [RGBColor; 4] = [
+    RGBColor(120, 120, 200),
+    RGBColor(200, 120, 60),
+    RGBColor(60, 160, 90),
+    RGBColor(200, 50, 50),
+];
+
+/// A metric of the chart: title and accessor.
+type Metric = (&'static str, fn(&Row) -> f64);
 
 /// Bar chart of the mean metrics per configuration (and the paper's two monocular methods).
 fn chart(path: &Path, bars: &[(String, Row)]) -> Result<()> {
     let root = SVGBackend::new(path, (1200, 420)).into_drawing_area();
     root.fill(&WHITE)?;
     let panels = root.split_evenly((1, 3));
-    let metric: [(&str, fn(&Row) -> f64); 3] = [("mean MPE (mm)", |r| r.mpe), ("mean MPJPE (mm)", |r| r.mpjpe), ("mean CVE (m/s)", |r| r.cve)];
+    let metric: [Metric; 3] = [
+        ("mean MPE (mm)", |r| r.mpe),
+        ("mean MPJPE (mm)", |r| r.mpjpe),
+        ("mean CVE (m/s)", |r| r.cve),
+    ];
     for (area, (title, f)) in panels.iter().zip(metric) {
         let top = bars.iter().map(|b| f(&b.1)).fold(0.0, f64::max) * 1.15;
         let mut c = ChartBuilder::on(area)
@@ -310,11 +447,25 @@ fn chart(path: &Path, bars: &[(String, Row)]) -> Result<()> {
                 SegmentValue::CenterOf(i) => bars.get(*i).map_or(String::new(), |b| b.0.clone()),
                 _ => String::new(),
             })
-            .x_label_style(("sans-serif", 12).into_font().transform(FontTransform::Rotate90))
+            .x_label_style(
+                ("sans-serif", 12)
+                    .into_font()
+                    .transform(FontTransform::Rotate90),
+            )
             .draw()?;
         c.draw_series(bars.iter().enumerate().map(|(i, (name, r))| {
-            let colour = if name.starts_with("paper") { RGBColor(150, 150, 150) } else { COLOURS[i % COLOURS.len()] };
-            Rectangle::new([(SegmentValue::Exact(i), 0.0), (SegmentValue::Exact(i + 1), f(r))], colour.filled())
+            let colour = if name.starts_with("paper") {
+                RGBColor(150, 150, 150)
+            } else {
+                COLOURS[i % COLOURS.len()]
+            };
+            Rectangle::new(
+                [
+                    (SegmentValue::Exact(i), 0.0),
+                    (SegmentValue::Exact(i + 1), f(r)),
+                ],
+                colour.filled(),
+            )
         }))?;
     }
     root.present()?;
@@ -332,11 +483,25 @@ fn main() -> Result<()> {
         .collect();
     dirs.sort();
     if dirs.is_empty() {
-        bail!("{}: no trial folders (with metadata.json)", a.testset.display());
+        bail!(
+            "{}: no trial folders (with metadata.json)",
+            a.testset.display()
+        );
     }
-    let trials = dirs.iter().map(|d| load(d).with_context(|| format!("loading {}", d.display()))).collect::<Result<Vec<_>>>()?;
-    let all = [("none", false, false), ("pose", true, false), ("motion", false, true), ("both", true, true)];
-    let configs: Vec<_> = all.iter().filter(|c| a.configs.iter().any(|n| n == c.0)).collect();
+    let trials = dirs
+        .iter()
+        .map(|d| load(d).with_context(|| format!("loading {}", d.display())))
+        .collect::<Result<Vec<_>>>()?;
+    let all = [
+        ("none", false, false),
+        ("pose", true, false),
+        ("motion", false, true),
+        ("both", true, true),
+    ];
+    let configs: Vec<_> = all
+        .iter()
+        .filter(|c| a.configs.iter().any(|n| n == c.0))
+        .collect();
     let mut md = String::new();
     writeln!(
         md,
@@ -346,7 +511,11 @@ fn main() -> Result<()> {
         prior.motion.window(),
         a.pose_weight,
         a.motion_weight,
-        if a.exact_pose { "exact NLL" } else { "max-mixture" },
+        if !a.max_mixture {
+            "exact NLL"
+        } else {
+            "max-mixture"
+        },
         a.init
     )?;
     writeln!(md, "| trial | prior | MPE (mm) | MPJPE (mm) | CVE (m/s) | time (s) | paper MPE | paper MPJPE | paper CVE | paper time (s) |")?;
@@ -354,12 +523,23 @@ fn main() -> Result<()> {
     let mut per_config: Vec<Vec<Row>> = vec![vec![]; configs.len()];
     let mut paper_rows: [Vec<Row>; 2] = [vec![], vec![]];
     for t in &trials {
-        let p = |m: &str| paper.iter().find(|(tr, me, _)| *tr == t.paper_name && me == m).map(|x| x.2);
+        let p = |m: &str| {
+            paper
+                .iter()
+                .find(|(tr, me, _)| *tr == t.paper_name && me == m)
+                .map(|x| x.2)
+        };
         let (pd, pdd) = (p("mono_default"), p("mono_data_driven"));
         paper_rows[0].extend(pd);
         paper_rows[1].extend(pdd);
         for (ci, &&(name, pose, motion)) in configs.iter().enumerate() {
-            let terms = PriorTerms { pose, motion, pose_weight: a.pose_weight, motion_weight: a.motion_weight, exact_pose: a.exact_pose };
+            let terms = PriorTerms {
+                pose,
+                motion,
+                pose_weight: a.pose_weight,
+                motion_weight: a.motion_weight,
+                exact_pose: !a.max_mixture,
+            };
             let (traj, seconds) = match run(t, &prior, &terms, &a) {
                 Ok(v) => v,
                 Err(e) => {
@@ -369,22 +549,41 @@ fn main() -> Result<()> {
             };
             let m = metrics(&t.reference, &traj)?;
             if std::env::var("ABLATION_DEBUG").is_ok_and(|v| v == t.name) {
-                let (rc, ec) = (t.reference.com.as_ref().unwrap(), traj.com.as_ref().unwrap());
+                let (rc, ec) = (
+                    t.reference.com.as_ref().unwrap(),
+                    traj.com.as_ref().unwrap(),
+                );
                 for k in 0..ec.len() - 1 {
-                    let v = |c: &[[f64; 3]], a: usize| [0, 1, 2].map(|i| (c[a + 1][i] - c[a][i]) * t.input.fps);
+                    let v = |c: &[[f64; 3]], a: usize| {
+                        [0, 1, 2].map(|i| (c[a + 1][i] - c[a][i]) * t.input.fps)
+                    };
                     let (ve, vr) = (v(ec, k), v(rc, k));
-                    eprintln!("{name} frame {k}: v_est {:.2?} v_ref {:.2?} com_err {:.3?}", ve, vr, [0, 1, 2].map(|i| ec[k][i] - rc[k][i]));
+                    eprintln!(
+                        "{name} frame {k}: v_est {:.2?} v_ref {:.2?} com_err {:.3?}",
+                        ve,
+                        vr,
+                        [0, 1, 2].map(|i| ec[k][i] - rc[k][i])
+                    );
                 }
             }
-            let get = |v: Option<f64>, what: &str| v.with_context(|| format!("{}: {what} not computable: {:?}", t.name, m.unavailable));
-            let row = Row { mpe: get(m.mpe_mm, "MPE")?, mpjpe: get(m.mpjpe_mm, "MPJPE")?, cve: get(m.cve_mps, "CVE")?, seconds };
+            let get = |v: Option<f64>, what: &str| {
+                v.with_context(|| format!("{}: {what} not computable: {:?}", t.name, m.unavailable))
+            };
+            let row = Row {
+                mpe: get(m.mpe_mm, "MPE")?,
+                mpjpe: get(m.mpjpe_mm, "MPJPE")?,
+                cve: get(m.cve_mps, "CVE")?,
+                seconds,
+            };
             per_config[ci].push(row);
             let paper_ref = match name {
                 "none" => pd,
                 "both" => pdd,
                 _ => None,
             };
-            let pc = |f: fn(&Row) -> f64, prec: usize| paper_ref.map_or("".into(), |r| format!("{:.prec$}", f(&r)));
+            let pc = |f: fn(&Row) -> f64, prec: usize| {
+                paper_ref.map_or("".into(), |r| format!("{:.prec$}", f(&r)))
+            };
             writeln!(
                 md,
                 "| {} | {name} | {:.1} | {:.1} | {:.3} | {:.3} | {} | {} | {} | {} |",
@@ -408,7 +607,8 @@ fn main() -> Result<()> {
             "both" if !paper_rows[1].is_empty() => Some(mean(&paper_rows[1])),
             _ => None,
         };
-        let pc = |f: fn(&Row) -> f64, prec: usize| pr.map_or("".into(), |r| format!("{:.prec$}", f(&r)));
+        let pc =
+            |f: fn(&Row) -> f64, prec: usize| pr.map_or("".into(), |r| format!("{:.prec$}", f(&r)));
         writeln!(
             md,
             "| **mean** | {name} | **{:.1}** | **{:.1}** | **{:.3}** | {:.3} | {} | {} | {} | {} |",
@@ -430,8 +630,10 @@ fn main() -> Result<()> {
         bars.push(("paper data-driven".into(), mean(&paper_rows[1])));
     }
     print!("{md}");
-    std::fs::create_dir_all(&a.out).with_context(|| format!("{}: cannot create", a.out.display()))?;
-    std::fs::write(a.out.join("ablation.md"), &md).with_context(|| format!("{}: cannot write", a.out.display()))?;
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("{}: cannot create", a.out.display()))?;
+    std::fs::write(a.out.join("ablation.md"), &md)
+        .with_context(|| format!("{}: cannot write", a.out.display()))?;
     if acinonyx_tracksim::plot::font_available() {
         chart(&a.out.join("ablation.svg"), &bars)?;
         eprintln!("wrote {}", a.out.join("ablation.svg").display());

@@ -43,31 +43,31 @@ pub fn gallop(t: f64) -> Vec<f64> {
     let w = 2.0 * PI * 2.5 * t;
     let s = |amp: f64, phase: f64| amp * (w + phase).sin();
     vec![
-        -4.0 + 9.0 * t,             // x_0
-        0.3 * (0.4 * w).sin(),      // y_0 (gentle weave)
-        0.55 + s(0.04, 0.0),        // z_0 (bounding)
-        s(0.05, 0.3),               // phi_0
-        s(0.10, 1.0),               // theta_0
-        0.05 * (0.4 * w).cos(),     // psi_0
-        s(0.05, 0.5),               // phi_1
-        s(0.15, 0.2),               // theta_1
-        s(0.10, 1.2),               // psi_1
-        s(0.25, 0.0),               // theta_2 (spine flexion)
-        s(0.05, 2.0),               // phi_3
-        s(0.30, 0.4),               // theta_3
-        s(0.10, 0.9),               // psi_3
-        -0.3 + s(0.4, 1.5),         // theta_4 (tail)
-        s(0.3, 0.7),                // psi_4
-        s(0.5, 2.1),                // theta_5
-        s(0.4, 1.1),                // psi_5
-        s(0.9, 0.0),                // theta_6 l_shoulder
-        -0.9 + s(0.6, 1.0),         // theta_7 l_front_knee
-        s(0.9, 0.5),                // theta_8 r_shoulder
-        -0.9 + s(0.6, 1.5),         // theta_9 r_front_knee
-        s(0.9, PI),                 // theta_10 l_hip
-        0.9 + s(0.6, PI + 1.0),     // theta_11 l_back_knee
-        s(0.9, PI + 0.5),           // theta_12 r_hip
-        0.9 + s(0.6, PI + 1.5),     // theta_13 r_back_knee
+        -4.0 + 9.0 * t,         // x_0
+        0.3 * (0.4 * w).sin(),  // y_0 (gentle weave)
+        0.55 + s(0.04, 0.0),    // z_0 (bounding)
+        s(0.05, 0.3),           // phi_0
+        s(0.10, 1.0),           // theta_0
+        0.05 * (0.4 * w).cos(), // psi_0
+        s(0.05, 0.5),           // phi_1
+        s(0.15, 0.2),           // theta_1
+        s(0.10, 1.2),           // psi_1
+        s(0.25, 0.0),           // theta_2 (spine flexion)
+        s(0.05, 2.0),           // phi_3
+        s(0.30, 0.4),           // theta_3
+        s(0.10, 0.9),           // psi_3
+        -0.3 + s(0.4, 1.5),     // theta_4 (tail)
+        s(0.3, 0.7),            // psi_4
+        s(0.5, 2.1),            // theta_5
+        s(0.4, 1.1),            // psi_5
+        s(0.9, 0.0),            // theta_6 l_shoulder
+        -0.9 + s(0.6, 1.0),     // theta_7 l_front_knee
+        s(0.9, 0.5),            // theta_8 r_shoulder
+        -0.9 + s(0.6, 1.5),     // theta_9 r_front_knee
+        s(0.9, PI),             // theta_10 l_hip
+        0.9 + s(0.6, PI + 1.0), // theta_11 l_back_knee
+        s(0.9, PI + 0.5),       // theta_12 r_hip
+        0.9 + s(0.6, PI + 1.5), // theta_13 r_back_knee
     ]
 }
 
@@ -80,7 +80,13 @@ struct SynthCamera {
 
 fn look_at(c: [f64; 3], target: [f64; 3]) -> ([[f64; 3]; 3], [f64; 3]) {
     let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
-    let cross = |a: [f64; 3], b: [f64; 3]| [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+    let cross = |a: [f64; 3], b: [f64; 3]| {
+        [
+            a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0],
+        ]
+    };
     let norm = |a: [f64; 3]| {
         let n = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
         [a[0] / n, a[1] / n, a[2] / n]
@@ -94,7 +100,10 @@ fn look_at(c: [f64; 3], target: [f64; 3]) -> ([[f64; 3]; 3], [f64; 3]) {
 }
 
 pub fn run(a: &DemoArgs) -> Result<()> {
-    anyhow::ensure!(a.cameras >= 1 && a.frames >= 8, "the demo needs at least one camera and eight frames");
+    anyhow::ensure!(
+        a.cameras >= 1 && a.frames >= 8,
+        "the demo needs at least one camera and eight frames"
+    );
     let sk = acinoset();
     let fps = 120.0;
     let (w, h) = (1920u32, 1080u32);
@@ -103,18 +112,35 @@ pub fn run(a: &DemoArgs) -> Result<()> {
             let ang = 2.0 * PI * i as f64 / a.cameras as f64 + 0.3;
             let c = [9.0 * ang.cos(), 9.0 * ang.sin(), 1.2];
             let (r, t) = look_at(c, [0.0, 0.0, 0.4]);
-            SynthCamera { k: [[900.0, 0.0, 960.0], [0.0, 900.0, 540.0], [0.0, 0.0, 1.0]], d: [0.03, 0.01, -0.005, 0.001], r, t }
+            SynthCamera {
+                k: [[900.0, 0.0, 960.0], [0.0, 900.0, 540.0], [0.0, 0.0, 1.0]],
+                d: [0.03, 0.01, -0.005, 0.001],
+                r,
+                t,
+            }
         })
         .collect();
     let models: Vec<acinonyx_camera::Camera> = cams
         .iter()
         .enumerate()
-        .map(|(i, c)| acinonyx_camera::Camera::from_kdrt(format!("cam{}", i + 1), [w, h], c.k, &c.d, c.r, c.t, acinonyx_camera::ModelHint::Fisheye))
+        .map(|(i, c)| {
+            acinonyx_camera::Camera::from_kdrt(
+                format!("cam{}", i + 1),
+                [w, h],
+                c.k,
+                &c.d,
+                c.r,
+                c.t,
+                acinonyx_camera::ModelHint::Fisheye,
+            )
+        })
         .collect::<Result<_, _>>()?;
     let mut rng = rand::rngs::StdRng::seed_from_u64(a.seed);
     let noise = Normal::new(0.0, a.noise_px).context("noise σ")?;
     let first_frame = 1000i64;
-    let truth: Vec<Vec<[f64; 3]>> = (0..a.frames).map(|n| sk.markers(&gallop(n as f64 / fps))).collect();
+    let truth: Vec<Vec<[f64; 3]>> = (0..a.frames)
+        .map(|n| sk.markers(&gallop(n as f64 / fps)))
+        .collect();
     let names = sk.marker_names();
     let trial = a.out.join("trial");
     let mut files: Vec<(String, String)> = vec![];
@@ -125,7 +151,9 @@ pub fn run(a: &DemoArgs) -> Result<()> {
         for (n, pos) in truth.iter().enumerate() {
             for (l, p) in pos.iter().enumerate() {
                 let f = first_frame + n as i64;
-                let Some(uv) = cam.project(&ext, *p) else { continue };
+                let Some(uv) = cam.project(&ext, *p) else {
+                    continue;
+                };
                 if uv[0] < 0.0 || uv[1] < 0.0 || uv[0] >= w as f64 || uv[1] >= h as f64 {
                     continue;
                 }
@@ -137,9 +165,17 @@ pub fn run(a: &DemoArgs) -> Result<()> {
                 }
                 let (x, y, lk) = if rng.random::<f64>() < a.outliers {
                     n_out += 1;
-                    (rng.random::<f64>() * w as f64, rng.random::<f64>() * h as f64, 0.85 + 0.15 * rng.random::<f64>())
+                    (
+                        rng.random::<f64>() * w as f64,
+                        rng.random::<f64>() * h as f64,
+                        0.85 + 0.15 * rng.random::<f64>(),
+                    )
                 } else {
-                    (uv[0] + noise.sample(&mut rng), uv[1] + noise.sample(&mut rng), 0.6 + 0.4 * rng.random::<f64>())
+                    (
+                        uv[0] + noise.sample(&mut rng),
+                        uv[1] + noise.sample(&mut rng),
+                        0.6 + 0.4 * rng.random::<f64>(),
+                    )
                 };
                 writeln!(s, "{f},{},{x:.3},{y:.3},{lk:.3}", names[l]).unwrap();
             }
@@ -150,23 +186,37 @@ pub fn run(a: &DemoArgs) -> Result<()> {
         "camera_resolution": [w, h],
         "cameras": cams.iter().map(|c| json!({"k": c.k, "d": c.d.map(|v| [v]), "r": c.r, "t": c.t.map(|v| [v])})).collect::<Vec<_>>(),
     });
-    files.push((format!("extrinsic_calib/{}_cam_scene_sba.json", a.cameras), serde_json::to_string_pretty(&scene)?));
+    files.push((
+        format!("extrinsic_calib/{}_cam_scene_sba.json", a.cameras),
+        serde_json::to_string_pretty(&scene)?,
+    ));
     let meta = json!({"trial": "synthetic gallop", "fps": fps, "start_frame": first_frame, "n_frames": a.frames, "skeleton": "acinoset",
         "cameras": (1..=a.cameras).map(|i| format!("cam{i}")).collect::<Vec<_>>(), "image_size": [w, h]});
     files.push(("metadata.json".into(), serde_json::to_string_pretty(&meta)?));
     let frames: Vec<i64> = (0..a.frames as i64).map(|n| first_frame + n).collect();
-    let truth_opt: Vec<Vec<Option<[f64; 3]>>> = truth.iter().map(|r| r.iter().map(|p| Some(*p)).collect()).collect();
-    files.push(("truth_positions.csv".into(), crate::output::positions_csv(&frames, &names, &truth_opt)));
+    let truth_opt: Vec<Vec<Option<[f64; 3]>>> = truth
+        .iter()
+        .map(|r| r.iter().map(|p| Some(*p)).collect())
+        .collect();
+    files.push((
+        "truth_positions.csv".into(),
+        crate::output::positions_csv(&frames, &names, &truth_opt),
+    ));
     for (name, text) in &files {
         let p = trial.join(name);
-        std::fs::create_dir_all(p.parent().unwrap()).with_context(|| format!("{}: cannot create", p.display()))?;
+        std::fs::create_dir_all(p.parent().unwrap())
+            .with_context(|| format!("{}: cannot create", p.display()))?;
         std::fs::write(&p, text).with_context(|| format!("{}: cannot write", p.display()))?;
     }
     println!(
         "synthetic gallop: {} frames × {} cameras, {n_pts} visible marker-views, {n_drop} dropped, {n_out} confident outliers, σ = {} px",
         a.frames, a.cameras, a.noise_px
     );
-    let reference = Trajectory::new(frames.clone(), names.iter().map(|s| s.to_string()).collect(), truth.clone());
+    let reference = Trajectory::new(
+        frames.clone(),
+        names.iter().map(|s| s.to_string()).collect(),
+        truth.clone(),
+    );
     let mut rows = vec![];
     for method in [Method::Tri, Method::Fte] {
         let tag = if method == Method::Fte { "fte" } else { "tri" };
@@ -192,7 +242,11 @@ pub fn run(a: &DemoArgs) -> Result<()> {
         let rec = reconstruct(&args)?;
         let est = acinonyx_eval::read_positions_csv(&a.out.join(tag).join("positions.csv"))?;
         let m = metrics(&reference, &est)?;
-        rows.push((tag, m, rec.summary["total_seconds"].as_f64().unwrap_or(f64::NAN)));
+        rows.push((
+            tag,
+            m,
+            rec.summary["total_seconds"].as_f64().unwrap_or(f64::NAN),
+        ));
     }
     println!("\n| method | MPE (mm) | MPJPE (mm) | seconds |\n|---|---|---|---|");
     for (tag, m, s) in &rows {

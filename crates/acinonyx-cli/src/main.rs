@@ -132,10 +132,14 @@ fn main() {
         Command::Reconstruct(a) => reconstruct(&a).map(|_| ()),
         Command::Demo(a) => demo::run(&a),
         Command::Evaluate(a) => acinonyx_eval::run_evaluate(&a),
-        Command::Skeleton(a) => load_skeleton(&a.name, a.animal.as_deref()).map(|s| print!("{}", s.to_toml())),
+        Command::Skeleton(a) => {
+            load_skeleton(&a.name, a.animal.as_deref()).map(|s| print!("{}", s.to_toml()))
+        }
         Command::TrackSim(a) => acinonyx_tracksim::run(&a),
         Command::TrackSweep(a) => acinonyx_tracksim::run_sweep(&a),
-        Command::Prior { command: PriorCommand::Train(a) } => acinonyx_prior::run_train(&a),
+        Command::Prior {
+            command: PriorCommand::Train(a),
+        } => acinonyx_prior::run_train(&a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
@@ -152,7 +156,10 @@ pub fn load_skeleton(name: &str, animal: Option<&str>) -> Result<Skeleton> {
     if p.exists() {
         return Ok(Skeleton::from_file(p)?);
     }
-    bail!("unknown skeleton '{name}': expected one of {:?} or a .toml/.json skeleton file", acinonyx_model::BUILTIN_NAMES)
+    bail!(
+        "unknown skeleton '{name}': expected one of {:?} or a .toml/.json skeleton file",
+        acinonyx_model::BUILTIN_NAMES
+    )
 }
 
 /// Cameras from a trial's scene.
@@ -160,8 +167,22 @@ fn trial_cameras(trial: &acinonyx_io::Trial) -> Result<Vec<Camera>> {
     (0..trial.cameras.len())
         .map(|i| {
             let c = trial.scene_camera(i);
-            Camera::from_kdrt(trial.cameras[i].clone(), trial.scene.resolution, c.k, &c.d, c.r, c.t, ModelHint::Auto)
-                .with_context(|| format!("{}: camera {}", trial.scene.path.display(), trial.cameras[i]))
+            Camera::from_kdrt(
+                trial.cameras[i].clone(),
+                trial.scene.resolution,
+                c.k,
+                &c.d,
+                c.r,
+                c.t,
+                ModelHint::Auto,
+            )
+            .with_context(|| {
+                format!(
+                    "{}: camera {}",
+                    trial.scene.path.display(),
+                    trial.cameras[i]
+                )
+            })
         })
         .collect()
 }
@@ -173,7 +194,10 @@ pub struct Reconstruction {
 
 fn reconstruct(a: &ReconstructArgs) -> Result<Reconstruction> {
     let t0 = Instant::now();
-    let opts = acinonyx_io::TrialOptions { cameras: a.cameras.clone(), ..Default::default() };
+    let opts = acinonyx_io::TrialOptions {
+        cameras: a.cameras.clone(),
+        ..Default::default()
+    };
     let trial = acinonyx_io::load_trial(&a.trial, &opts)?;
     let (first, last) = trial.frame_range();
     let (start, end) = (a.start.unwrap_or(first), a.end.unwrap_or(last));
@@ -181,24 +205,50 @@ fn reconstruct(a: &ReconstructArgs) -> Result<Reconstruction> {
         bail!("--start {start} is after --end {end}");
     }
     let trial = trial.cut(start, end)?;
-    let skel_name = a.skeleton.clone().or(trial.metadata.skeleton.clone()).unwrap_or_else(|| "acinoset".into());
+    let skel_name = a
+        .skeleton
+        .clone()
+        .or(trial.metadata.skeleton.clone())
+        .unwrap_or_else(|| "acinoset".into());
     let animal = a.animal.clone().or(trial.metadata.animal.clone());
     let skeleton = Arc::new(load_skeleton(&skel_name, animal.as_deref())?);
-    let fps = a
-        .fps
-        .or(trial.metadata.fps)
-        .with_context(|| format!("{}: no fps in metadata.json; pass --fps", trial.dir.display()))?;
+    let fps = a.fps.or(trial.metadata.fps).with_context(|| {
+        format!(
+            "{}: no fps in metadata.json; pass --fps",
+            trial.dir.display()
+        )
+    })?;
     let cameras = trial_cameras(&trial)?;
     let markers = skeleton.marker_names();
     let frames: Vec<i64> = (start..=end).collect();
     let mut points = vec![];
     for det in &trial.detections {
         let track = det.select_markers(&markers)?;
-        points.push(frames.iter().map(|&f| track.at(f).map(|r| r.to_vec()).unwrap_or_else(|| vec![None; markers.len()])).collect());
+        points.push(
+            frames
+                .iter()
+                .map(|&f| {
+                    track
+                        .at(f)
+                        .map(|r| r.to_vec())
+                        .unwrap_or_else(|| vec![None; markers.len()])
+                })
+                .collect(),
+        );
     }
     let ground_z = trial.metadata.ground_plane_height.unwrap_or(0.0);
-    let input = Input { skeleton: skeleton.clone(), cameras: Arc::new(cameras), frames: frames.clone(), fps, points, ground_z };
-    let mut options = Options { likelihood_threshold: a.likelihood, ..Default::default() };
+    let input = Input {
+        skeleton: skeleton.clone(),
+        cameras: Arc::new(cameras),
+        frames: frames.clone(),
+        fps,
+        points,
+        ground_z,
+    };
+    let mut options = Options {
+        likelihood_threshold: a.likelihood,
+        ..Default::default()
+    };
     options.solver.max_iterations = a.max_iterations;
     let load_seconds = t0.elapsed().as_secs_f64();
 
@@ -218,10 +268,17 @@ fn reconstruct(a: &ReconstructArgs) -> Result<Reconstruction> {
             };
             let init_s = t0.elapsed().as_secs_f64() - load_seconds;
             let prior = match &a.prior {
-                Some(p) => Some(acinonyx_prior::Prior::read(p).with_context(|| format!("{}: cannot load the prior", p.display()))?),
+                Some(p) => Some(
+                    acinonyx_prior::Prior::read(p)
+                        .with_context(|| format!("{}: cannot load the prior", p.display()))?,
+                ),
                 None => None,
             };
-            let terms = acinonyx_fte::priors::PriorTerms { pose: !a.no_pose_prior, motion: !a.no_motion_prior, ..Default::default() };
+            let terms = acinonyx_fte::priors::PriorTerms {
+                pose: !a.no_pose_prior,
+                motion: !a.no_motion_prior,
+                ..Default::default()
+            };
             let add_priors = |fp: &mut acinonyx_fte::FteProblem| -> Result<()> {
                 if let Some(prior) = &prior {
                     acinonyx_fte::priors::add_priors(fp, &skeleton, prior, &terms)?;
@@ -236,7 +293,11 @@ fn reconstruct(a: &ReconstructArgs) -> Result<Reconstruction> {
                 pb.set_message(format!("cost {:.4e}", it.cost));
             });
             pb.finish_and_clear();
-            let mut q: Vec<Vec<f64>> = fp.blocks.iter().map(|&b| fp.problem.block(b).to_vec()).collect();
+            let mut q: Vec<Vec<f64>> = fp
+                .blocks
+                .iter()
+                .map(|&b| fp.problem.block(b).to_vec())
+                .collect();
             let mut s = s;
             if let Some(px) = a.outlier_px {
                 let pos: Vec<Vec<[f64; 3]>> = q.iter().map(|qf| skeleton.markers(qf)).collect();
@@ -244,12 +305,23 @@ fn reconstruct(a: &ReconstructArgs) -> Result<Reconstruction> {
                 fp = acinonyx_fte::build(&input2, &options, &q)?;
                 add_priors(&mut fp)?;
                 let s2 = fp.problem.solve(&options.solver);
-                eprintln!("second pass without {removed} points beyond {px} px: {} iterations", s2.iterations);
-                q = fp.blocks.iter().map(|&b| fp.problem.block(b).to_vec()).collect();
+                eprintln!(
+                    "second pass without {removed} points beyond {px} px: {} iterations",
+                    s2.iterations
+                );
+                q = fp
+                    .blocks
+                    .iter()
+                    .map(|&b| fp.problem.block(b).to_vec())
+                    .collect();
                 s = s2;
             }
-            let pos: Vec<Vec<Option<[f64; 3]>>> = q.iter().map(|qf| skeleton.markers(qf).into_iter().map(Some).collect()).collect();
-            let (m_model, m_meas) = acinonyx_fte::acinoset_objective(&input, &q, a.likelihood, &options.loss)?;
+            let pos: Vec<Vec<Option<[f64; 3]>>> = q
+                .iter()
+                .map(|qf| skeleton.markers(qf).into_iter().map(Some).collect())
+                .collect();
+            let (m_model, m_meas) =
+                acinonyx_fte::acinoset_objective(&input, &q, a.likelihood, &options.loss)?;
             let sj = json!({
                 "method": "fte",
                 "prior": a.prior.as_ref().map(|p| json!({"file": p.display().to_string(), "pose": !a.no_pose_prior, "motion": !a.no_motion_prior})),
@@ -274,9 +346,15 @@ fn reconstruct(a: &ReconstructArgs) -> Result<Reconstruction> {
         }
     };
     // Reprojection statistics on the observations that pass the threshold.
-    let full_pos: Vec<Vec<[f64; 3]>> = positions.iter().map(|r| r.iter().map(|p| p.unwrap_or([f64::NAN; 3])).collect()).collect();
+    let full_pos: Vec<Vec<[f64; 3]>> = positions
+        .iter()
+        .map(|r| r.iter().map(|p| p.unwrap_or([f64::NAN; 3])).collect())
+        .collect();
     let errs: Vec<(usize, usize, f64)> =
-        acinonyx_fte::reprojection_errors(&input, &full_pos, a.likelihood)?.into_iter().filter(|e| e.2.is_finite()).collect();
+        acinonyx_fte::reprojection_errors(&input, &full_pos, a.likelihood)?
+            .into_iter()
+            .filter(|e| e.2.is_finite())
+            .collect();
     let all: Vec<f64> = errs.iter().map(|e| e.2).collect();
     let per_cam: serde_json::Map<String, serde_json::Value> = trial
         .cameras
@@ -284,7 +362,13 @@ fn reconstruct(a: &ReconstructArgs) -> Result<Reconstruction> {
         .enumerate()
         .map(|(c, name)| {
             let v: Vec<f64> = errs.iter().filter(|e| e.0 == c).map(|e| e.2).collect();
-            (name.clone(), acinonyx_fte::stats(&v).map_or(json!(null), |(m, mean, p90)| json!({"median": m, "mean": mean, "p90": p90, "n": v.len()})))
+            (
+                name.clone(),
+                acinonyx_fte::stats(&v).map_or(
+                    json!(null),
+                    |(m, mean, p90)| json!({"median": m, "mean": mean, "p90": p90, "n": v.len()}),
+                ),
+            )
         })
         .collect();
     let (med, mean, p90) = acinonyx_fte::stats(&all).unwrap_or((f64::NAN, f64::NAN, f64::NAN));
@@ -293,7 +377,10 @@ fn reconstruct(a: &ReconstructArgs) -> Result<Reconstruction> {
     obj.insert("skeleton".into(), json!(skeleton.name()));
     obj.insert("animal".into(), json!(animal));
     obj.insert("cameras".into(), json!(trial.cameras));
-    obj.insert("frames".into(), json!({"start": start, "end": end, "count": frames.len()}));
+    obj.insert(
+        "frames".into(),
+        json!({"start": start, "end": end, "count": frames.len()}),
+    );
     obj.insert("fps".into(), json!(fps));
     obj.insert("likelihood_threshold".into(), json!(a.likelihood));
     obj.insert(
@@ -304,17 +391,31 @@ fn reconstruct(a: &ReconstructArgs) -> Result<Reconstruction> {
     obj.insert("load_seconds".into(), json!(load_seconds));
     obj.insert("total_seconds".into(), json!(total));
 
-    let mut files: Vec<(&str, Vec<u8>)> = vec![("positions.csv", output::positions_csv(&frames, &markers, &positions).into_bytes())];
+    let mut files: Vec<(&str, Vec<u8>)> = vec![(
+        "positions.csv",
+        output::positions_csv(&frames, &markers, &positions).into_bytes(),
+    )];
     if let Some(q) = &q {
-        files.push(("states.csv", output::states_csv(&frames, &skeleton.coord_names(), q)?.into_bytes()));
+        files.push((
+            "states.csv",
+            output::states_csv(&frames, &skeleton.coord_names(), q)?.into_bytes(),
+        ));
     }
     let plots = !a.no_plots && acinonyx_tracksim::plot::font_available();
     if !a.no_plots && !plots {
-        eprintln!("warning: no TrueType font found (set ACINONYX_FONT to a .ttf file); plots skipped");
+        eprintln!(
+            "warning: no TrueType font found (set ACINONYX_FONT to a .ttf file); plots skipped"
+        );
     }
     if plots {
-        files.push(("reprojection.svg", output::reprojection_svg(&trial.cameras, &markers, &errs)?.into_bytes()));
-        files.push(("trajectory.svg", output::trajectory_svg(&markers, &positions)?.into_bytes()));
+        files.push((
+            "reprojection.svg",
+            output::reprojection_svg(&trial.cameras, &markers, &errs)?.into_bytes(),
+        ));
+        files.push((
+            "trajectory.svg",
+            output::trajectory_svg(&markers, &positions)?.into_bytes(),
+        ));
     }
     files.push(("summary.json", serde_json::to_vec_pretty(&summary)?));
     output::write_all(&a.out, &files)?;
@@ -334,28 +435,64 @@ fn reconstruct(a: &ReconstructArgs) -> Result<Reconstruction> {
 /// Coordinates per frame from a states.csv (`frame` + the skeleton's coordinate names).
 fn read_states(path: &Path, sk: &Skeleton, frames: &[i64]) -> Result<Vec<Vec<f64>>> {
     let mut r = csv_reader(path)?;
-    let header: Vec<String> = r.headers().with_context(|| format!("{}: no header", path.display()))?.iter().map(String::from).collect();
+    let header: Vec<String> = r
+        .headers()
+        .with_context(|| format!("{}: no header", path.display()))?
+        .iter()
+        .map(String::from)
+        .collect();
     let names = sk.coord_names();
     let cols: Vec<usize> = names
         .iter()
-        .map(|n| header.iter().position(|h| h == n).with_context(|| format!("{}: line 1: no column '{n}'", path.display())))
+        .map(|n| {
+            header
+                .iter()
+                .position(|h| h == n)
+                .with_context(|| format!("{}: line 1: no column '{n}'", path.display()))
+        })
         .collect::<Result<_>>()?;
     let mut by_frame = std::collections::BTreeMap::new();
     for (i, rec) in r.records().enumerate() {
         let rec = rec.with_context(|| format!("{}: line {}", path.display(), i + 2))?;
         let num = |k: usize| -> Result<f64> {
-            let v: f64 = rec.get(k).unwrap_or("").trim().parse().with_context(|| format!("{}: line {}: column {} is not a number", path.display(), i + 2, k + 1))?;
-            anyhow::ensure!(v.is_finite(), "{}: line {}: column {} is not finite", path.display(), i + 2, k + 1);
+            let v: f64 = rec.get(k).unwrap_or("").trim().parse().with_context(|| {
+                format!(
+                    "{}: line {}: column {} is not a number",
+                    path.display(),
+                    i + 2,
+                    k + 1
+                )
+            })?;
+            anyhow::ensure!(
+                v.is_finite(),
+                "{}: line {}: column {} is not finite",
+                path.display(),
+                i + 2,
+                k + 1
+            );
             Ok(v)
         };
         let f = num(0)? as i64;
-        by_frame.insert(f, cols.iter().map(|&c| num(c)).collect::<Result<Vec<f64>>>()?);
+        by_frame.insert(
+            f,
+            cols.iter().map(|&c| num(c)).collect::<Result<Vec<f64>>>()?,
+        );
     }
-    frames.iter().map(|f| by_frame.get(f).cloned().with_context(|| format!("{}: no row for frame {f}", path.display()))).collect()
+    frames
+        .iter()
+        .map(|f| {
+            by_frame
+                .get(f)
+                .cloned()
+                .with_context(|| format!("{}: no row for frame {f}", path.display()))
+        })
+        .collect()
 }
 
 fn csv_reader(path: &Path) -> Result<csv::Reader<std::fs::File>> {
-    csv::ReaderBuilder::new().from_path(path).with_context(|| format!("{}: cannot read", path.display()))
+    csv::ReaderBuilder::new()
+        .from_path(path)
+        .with_context(|| format!("{}: cannot read", path.display()))
 }
 
 fn finite(v: f64) -> serde_json::Value {
@@ -369,6 +506,10 @@ fn finite(v: f64) -> serde_json::Value {
 /// A progress bar over solver iterations (hidden when stderr is not a terminal).
 pub fn progress(max: usize) -> ProgressBar {
     let pb = ProgressBar::new(max as u64);
-    pb.set_style(ProgressStyle::with_template("{spinner} solving [{bar:30}] {pos}/{len} iterations {msg}").unwrap().progress_chars("=> "));
+    pb.set_style(
+        ProgressStyle::with_template("{spinner} solving [{bar:30}] {pos}/{len} iterations {msg}")
+            .unwrap()
+            .progress_chars("=> "),
+    );
     pb
 }

@@ -9,9 +9,10 @@
 //! physics) are further residual blocks on the same parameter blocks; the solver does not change.
 //!
 //! Initialisation uses the data alone: with several cameras, pairwise triangulation, a rigid placement
-//! of the zero pose and a robust 3-D fit of the skeleton to the triangulated markers; with one camera, the
-//! trunk marker's viewing ray intersected with a plane at the marker's standing height above the ground,
-//! a straight-line fit of that track, and the heading from its direction of motion.
+//! of the zero pose and a robust 3-D fit of the skeleton to the triangulated markers; with one camera, a
+//! per-frame rigid fit of the zero pose's trunk (root position and yaw, several headings) to the 2-D points,
+//! a robust straight line of the depth along the trunk's viewing ray, and a short solve of the full problem
+//! to choose between two rigid marker sets.
 
 // Index loops over frames, cameras and markers mirror the formulas of the reference documents.
 #![allow(clippy::needless_range_loop)]
@@ -22,7 +23,9 @@ pub mod problem;
 use acinonyx_camera::{triangulate_pairwise, Camera, Extrinsics};
 use acinonyx_io::Point2;
 use acinonyx_model::Skeleton;
-use acinonyx_solver::{CauchyLoss, LossFunction, Problem, RedescendingLoss, SolverOptions, Summary};
+use acinonyx_solver::{
+    CauchyLoss, LossFunction, Problem, RedescendingLoss, SolverOptions, Summary,
+};
 use problem::{ConstantAcceleration, FrameMeasurements, MarkerTargets, Obs};
 use std::sync::Arc;
 use std::time::Instant;
@@ -60,7 +63,11 @@ impl Default for Options {
         Options {
             likelihood_threshold: 0.5,
             loss: RedescendingLoss::default(),
-            solver: SolverOptions { max_iterations: 100, function_tolerance: 1e-7, ..Default::default() },
+            solver: SolverOptions {
+                max_iterations: 100,
+                function_tolerance: 1e-7,
+                ..Default::default()
+            },
         }
     }
 }
@@ -100,9 +107,12 @@ impl Input {
         self.cameras
             .iter()
             .map(|c| {
-                c.extrinsics_at(self.frames[f])
-                    .copied()
-                    .ok_or_else(|| FteError::Input(format!("camera {} has no pose for frame {}", c.name, self.frames[f])))
+                c.extrinsics_at(self.frames[f]).copied().ok_or_else(|| {
+                    FteError::Input(format!(
+                        "camera {} has no pose for frame {}",
+                        c.name, self.frames[f]
+                    ))
+                })
             })
             .collect()
     }
@@ -118,15 +128,26 @@ impl Input {
             return Err(FteError::Input("no frames to reconstruct".into()));
         }
         if self.points.len() != self.cameras.len() {
-            return Err(FteError::Input(format!("{} cameras but 2-D points for {}", self.cameras.len(), self.points.len())));
+            return Err(FteError::Input(format!(
+                "{} cameras but 2-D points for {}",
+                self.cameras.len(),
+                self.points.len()
+            )));
         }
         for (c, p) in self.points.iter().enumerate() {
-            if p.len() != self.n_frames() || p.iter().any(|f| f.len() != self.skeleton.n_markers()) {
-                return Err(FteError::Input(format!("camera {}: 2-D points do not match frames × markers", self.cameras[c].name)));
+            if p.len() != self.n_frames() || p.iter().any(|f| f.len() != self.skeleton.n_markers())
+            {
+                return Err(FteError::Input(format!(
+                    "camera {}: 2-D points do not match frames × markers",
+                    self.cameras[c].name
+                )));
             }
         }
         if !(self.fps.is_finite() && self.fps > 0.0) {
-            return Err(FteError::Input(format!("frame rate must be a positive number, got {}", self.fps)));
+            return Err(FteError::Input(format!(
+                "frame rate must be a positive number, got {}",
+                self.fps
+            )));
         }
         Ok(())
     }
@@ -142,7 +163,9 @@ pub fn triangulate(input: &Input, threshold: f64) -> Result<Vec<Vec<Option<[f64;
         let cams: Vec<(&Camera, &Extrinsics)> = input.cameras.iter().zip(ext.iter()).collect();
         let row = (0..input.skeleton.n_markers())
             .map(|l| {
-                let obs: Vec<Option<[f64; 2]>> = (0..cams.len()).map(|c| Input::usable(&input.points[c][f][l], threshold)).collect();
+                let obs: Vec<Option<[f64; 2]>> = (0..cams.len())
+                    .map(|c| Input::usable(&input.points[c][f][l], threshold))
+                    .collect();
                 triangulate_pairwise(&cams, &obs)
             })
             .collect();
@@ -154,15 +177,22 @@ pub fn triangulate(input: &Input, threshold: f64) -> Result<Vec<Vec<Option<[f64;
 /// Robust multi-view triangulation (initialisation): every camera pair proposes a point by DLT; the
 /// proposal that reprojects within `inlier_px` in the most cameras wins and is re-triangulated from those
 /// inliers. Unlike the pairwise mean of [`triangulate`], one wrong detection cannot drag the point.
-pub fn triangulate_robust(input: &Input, threshold: f64, inlier_px: f64) -> Result<Vec<Vec<Option<[f64; 3]>>>, FteError> {
+pub fn triangulate_robust(
+    input: &Input,
+    threshold: f64,
+    inlier_px: f64,
+) -> Result<Vec<Vec<Option<[f64; 3]>>>, FteError> {
     input.validate()?;
     let mut out = Vec::with_capacity(input.n_frames());
     for f in 0..input.n_frames() {
         let ext = input.extrinsics(f)?;
         let row = (0..input.skeleton.n_markers())
             .map(|l| {
-                let obs: Vec<(usize, [f64; 2])> =
-                    (0..input.cameras.len()).filter_map(|c| Input::usable(&input.points[c][f][l], threshold).map(|uv| (c, uv))).collect();
+                let obs: Vec<(usize, [f64; 2])> = (0..input.cameras.len())
+                    .filter_map(|c| {
+                        Input::usable(&input.points[c][f][l], threshold).map(|uv| (c, uv))
+                    })
+                    .collect();
                 let inliers = |x: [f64; 3]| -> (Vec<usize>, f64) {
                     let mut v = vec![];
                     let mut err = 0.0;
@@ -180,12 +210,19 @@ pub fn triangulate_robust(input: &Input, threshold: f64, inlier_px: f64) -> Resu
                 let mut best: Option<(Vec<usize>, f64)> = None;
                 for i in 0..obs.len() {
                     for j in i + 1..obs.len() {
-                        let views = [(&input.cameras[obs[i].0], &ext[obs[i].0], obs[i].1), (&input.cameras[obs[j].0], &ext[obs[j].0], obs[j].1)];
-                        let Some(x) = acinonyx_camera::triangulate_dlt(&views) else { continue };
+                        let views = [
+                            (&input.cameras[obs[i].0], &ext[obs[i].0], obs[i].1),
+                            (&input.cameras[obs[j].0], &ext[obs[j].0], obs[j].1),
+                        ];
+                        let Some(x) = acinonyx_camera::triangulate_dlt(&views) else {
+                            continue;
+                        };
                         let (v, e) = inliers(x);
                         let better = match &best {
                             None => v.len() >= 2,
-                            Some((bv, be)) => v.len() > bv.len() || (v.len() == bv.len() && e < *be),
+                            Some((bv, be)) => {
+                                v.len() > bv.len() || (v.len() == bv.len() && e < *be)
+                            }
                         };
                         if better {
                             best = Some((v, e));
@@ -193,7 +230,10 @@ pub fn triangulate_robust(input: &Input, threshold: f64, inlier_px: f64) -> Resu
                     }
                 }
                 let (v, _) = best?;
-                let views: Vec<(&Camera, &Extrinsics, [f64; 2])> = v.iter().map(|&k| (&input.cameras[obs[k].0], &ext[obs[k].0], obs[k].1)).collect();
+                let views: Vec<(&Camera, &Extrinsics, [f64; 2])> = v
+                    .iter()
+                    .map(|&k| (&input.cameras[obs[k].0], &ext[obs[k].0], obs[k].1))
+                    .collect();
                 acinonyx_camera::triangulate_dlt(&views)
             })
             .collect();
@@ -208,7 +248,11 @@ fn median(v: &mut [f64]) -> Option<f64> {
     }
     v.sort_by(|a, b| a.total_cmp(b));
     let n = v.len();
-    Some(if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) })
+    Some(if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    })
 }
 
 /// Least-squares line y = a + b·t over the given samples; None with fewer than two distinct t.
@@ -230,10 +274,20 @@ fn line_fit(t: &[f64], y: &[f64]) -> Option<(f64, f64)> {
 /// Robust line fit: least squares, then again without samples beyond 3 median absolute deviations.
 fn robust_line(t: &[f64], y: &[f64]) -> Option<(f64, f64)> {
     let (a, b) = line_fit(t, y)?;
-    let mut res: Vec<f64> = t.iter().zip(y).map(|(ti, yi)| (yi - a - b * ti).abs()).collect();
+    let mut res: Vec<f64> = t
+        .iter()
+        .zip(y)
+        .map(|(ti, yi)| (yi - a - b * ti).abs())
+        .collect();
     let mad = median(&mut res.clone())?.max(1e-9);
-    res = t.iter().zip(y).map(|(ti, yi)| (yi - a - b * ti).abs()).collect();
-    let keep: Vec<usize> = (0..t.len()).filter(|&i| res[i] <= 3.0 * 1.4826 * mad).collect();
+    res = t
+        .iter()
+        .zip(y)
+        .map(|(ti, yi)| (yi - a - b * ti).abs())
+        .collect();
+    let keep: Vec<usize> = (0..t.len())
+        .filter(|&i| res[i] <= 3.0 * 1.4826 * mad)
+        .collect();
     let tk: Vec<f64> = keep.iter().map(|&i| t[i]).collect();
     let yk: Vec<f64> = keep.iter().map(|&i| y[i]).collect();
     line_fit(&tk, &yk).or(Some((a, b)))
@@ -247,8 +301,6 @@ struct ZeroPose {
     forward: f64,
     /// Index of the trunk marker (nearest the centroid).
     trunk: usize,
-    /// Height of the root above the lowest marker at q = 0.
-    root_height: f64,
     /// Yaw coordinate of the root and its sign.
     yaw: (usize, f64),
 }
@@ -262,14 +314,25 @@ fn zero_pose(sk: &Skeleton) -> Result<ZeroPose, FteError> {
     let forward = (m[nose][1] - c[1]).atan2(m[nose][0] - c[0]);
     let trunk = (0..m.len())
         .min_by(|&a, &b| {
-            let d = |p: &[f64; 3]| (p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2) + (p[2] - c[2]).powi(2);
+            let d = |p: &[f64; 3]| {
+                (p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2) + (p[2] - c[2]).powi(2)
+            };
             d(&m[a]).total_cmp(&d(&m[b]))
         })
         .expect("skeleton has markers");
-    let root_height = -m.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min);
     // The root's yaw: the coordinate whose change rotates the zero pose about world z.
-    let yaw = find_yaw(sk).ok_or_else(|| FteError::Input(format!("skeleton '{}': cannot find a root yaw coordinate", sk.name())))?;
-    Ok(ZeroPose { offsets: m, forward, trunk, root_height, yaw })
+    let yaw = find_yaw(sk).ok_or_else(|| {
+        FteError::Input(format!(
+            "skeleton '{}': cannot find a root yaw coordinate",
+            sk.name()
+        ))
+    })?;
+    Ok(ZeroPose {
+        offsets: m,
+        forward,
+        trunk,
+        yaw,
+    })
 }
 
 fn find_yaw(sk: &Skeleton) -> Option<(usize, f64)> {
@@ -277,20 +340,23 @@ fn find_yaw(sk: &Skeleton) -> Option<(usize, f64)> {
     let base: Vec<[f64; 3]> = sk.markers(&q0);
     let nose = sk.marker_index("nose").unwrap_or(0);
     let root = sk.root_position();
-    let centroid = |m: &[[f64; 3]]| [0, 1].map(|k| m.iter().map(|p| p[k]).sum::<f64>() / m.len() as f64);
+    let centroid =
+        |m: &[[f64; 3]]| [0, 1].map(|k| m.iter().map(|p| p[k]).sum::<f64>() / m.len() as f64);
     let angle = |m: &[[f64; 3]]| {
         let c = centroid(m);
         (m[nose][1] - c[1]).atan2(m[nose][0] - c[0])
     };
-    (0..sk.n_coords()).filter(|i| !root.iter().any(|r| r.index == *i)).find_map(|i| {
-        let mut q = q0.clone();
-        q[i] = 0.1;
-        let m: Vec<[f64; 3]> = sk.markers(&q);
-        // Pure yaw of the whole body: every marker keeps its height while the body turns.
-        let heights_kept = m.iter().zip(&base).all(|(a, b)| (a[2] - b[2]).abs() < 1e-9);
-        let turn = angle(&m) - angle(&base);
-        (heights_kept && turn.abs() > 1e-3).then(|| (i, turn.signum()))
-    })
+    (0..sk.n_coords())
+        .filter(|i| !root.iter().any(|r| r.index == *i))
+        .find_map(|i| {
+            let mut q = q0.clone();
+            q[i] = 0.1;
+            let m: Vec<[f64; 3]> = sk.markers(&q);
+            // Pure yaw of the whole body: every marker keeps its height while the body turns.
+            let heights_kept = m.iter().zip(&base).all(|(a, b)| (a[2] - b[2]).abs() < 1e-9);
+            let turn = angle(&m) - angle(&base);
+            (heights_kept && turn.abs() > 1e-3).then(|| (i, turn.signum()))
+        })
 }
 
 fn rotz(a: f64, v: [f64; 3]) -> [f64; 3] {
@@ -305,7 +371,10 @@ pub const RUNNING_CROUCH: f64 = 0.6;
 pub const MAX_MONOCULAR_RANGE: f64 = 60.0;
 
 /// Initial coordinates from the data alone (no ground truth): see the crate documentation.
-pub fn initialise(input: &Input, opts: &Options) -> Result<(Vec<Vec<f64>>, Option<Summary>), FteError> {
+pub fn initialise(
+    input: &Input,
+    opts: &Options,
+) -> Result<(Vec<Vec<f64>>, Option<Summary>), FteError> {
     input.validate()?;
     let sk = &input.skeleton;
     let zp = zero_pose(sk)?;
@@ -329,7 +398,11 @@ pub fn initialise(input: &Input, opts: &Options) -> Result<(Vec<Vec<f64>>, Optio
         let lines: Vec<(f64, f64)> = (0..3)
             .map(|k| robust_line(&tt, &cen[k]))
             .collect::<Option<_>>()
-            .ok_or_else(|| FteError::Input("fewer than two frames with triangulated markers: cannot initialise".into()))?;
+            .ok_or_else(|| {
+                FteError::Input(
+                    "fewer than two frames with triangulated markers: cannot initialise".into(),
+                )
+            })?;
         let heading = lines[1].1.atan2(lines[0].1);
         let psi = (heading - zp.forward) * zp.yaw.1;
         let mut q = vec![vec![0.0; sk.n_coords()]; nf];
@@ -339,10 +412,12 @@ pub fn initialise(input: &Input, opts: &Options) -> Result<(Vec<Vec<f64>>, Optio
             let est: Vec<[f64; 3]> = tri[f]
                 .iter()
                 .enumerate()
-                .filter_map(|(l, x)| x.map(|x| {
-                    let o = rotz(heading - zp.forward, zp.offsets[l]);
-                    [x[0] - o[0], x[1] - o[1], x[2] - o[2]]
-                }))
+                .filter_map(|(l, x)| {
+                    x.map(|x| {
+                        let o = rotz(heading - zp.forward, zp.offsets[l]);
+                        [x[0] - o[0], x[1] - o[1], x[2] - o[2]]
+                    })
+                })
                 .collect();
             for k in 0..3 {
                 let v = if est.len() >= 3 {
@@ -363,91 +438,313 @@ pub fn initialise(input: &Input, opts: &Options) -> Result<(Vec<Vec<f64>>, Optio
         }
         let loss: Arc<dyn LossFunction> = Arc::new(CauchyLoss { scale: 1.0 });
         for (f, row) in tri.iter().enumerate() {
-            let targets: Vec<(usize, [f64; 3])> = row.iter().enumerate().filter_map(|(l, x)| x.map(|x| (l, x))).collect();
+            let targets: Vec<(usize, [f64; 3])> = row
+                .iter()
+                .enumerate()
+                .filter_map(|(l, x)| x.map(|x| (l, x)))
+                .collect();
             if !targets.is_empty() {
-                p.add_residual_block("targets", Box::new(MarkerTargets { skeleton: sk.clone(), targets, scale: 0.02 }), Some(loss.clone()), &[blocks[f]]);
+                p.add_residual_block(
+                    "targets",
+                    Box::new(MarkerTargets {
+                        skeleton: sk.clone(),
+                        targets,
+                        scale: 0.02,
+                    }),
+                    Some(loss.clone()),
+                    &[blocks[f]],
+                );
             }
         }
         add_model(&mut p, input, &blocks)?;
-        let s = p.solve(&SolverOptions { max_iterations: 30, function_tolerance: 1e-4, ..Default::default() });
+        let s = p.solve(&SolverOptions {
+            max_iterations: 30,
+            function_tolerance: 1e-4,
+            ..Default::default()
+        });
         let q = blocks.iter().map(|&b| p.block(b).to_vec()).collect();
         Ok((q, Some(s)))
     } else {
-        // Monocular: place the trunk marker on its viewing ray. Depth comes from the ray ∩ a plane at the
-        // trunk's running height where the ray is steep enough, else from the apparent length of the trunk
-        // segments (neck_base–spine–tail_base: known 3-D length, image length in px).
-        let cam = &input.cameras[0];
-        let h = input.ground_z + RUNNING_CROUCH * (zp.root_height + zp.offsets[zp.trunk][2]);
-        let segs: Vec<(usize, usize, f64)> = [("neck_base", "spine"), ("spine", "tail_base"), ("neck_base", "tail_base")]
-            .iter()
-            .filter_map(|(a, b)| {
-                let (i, j) = (sk.marker_index(a)?, sk.marker_index(b)?);
-                let (p, q) = (zp.offsets[i], zp.offsets[j]);
-                Some((i, j, ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()))
-            })
-            .collect();
-        let focal = 0.5 * (cam.intrinsics.fx + cam.intrinsics.fy);
-        let (mut tt, mut xs) = (vec![], [vec![], vec![], vec![]]);
-        for f in 0..nf {
-            let Some(uv) = Input::usable(&input.points[0][f][zp.trunk], opts.likelihood_threshold) else { continue };
-            let ext = input.extrinsics(f)?[0];
-            let Some(n) = cam.undistort(uv) else { continue };
-            // Ray X = C + s·Rᵀ(n, 1); s is the camera-frame depth.
-            let c = ext.centre();
-            let d = [0, 1, 2].map(|k| ext.r[0][k] * n[0] + ext.r[1][k] * n[1] + ext.r[2][k]);
-            let norm = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-            let plane = (d[2].abs() > 0.25 * norm).then(|| (h - c[2]) / d[2]).filter(|&s| s > 0.0 && s * norm < MAX_MONOCULAR_RANGE);
-            let size = {
-                let mut est: Vec<f64> = segs
+        // Two rigid marker sets (trunk alone; trunk and head) give two starts; a short solve of the full
+        // problem from each decides, by its objective, which one to continue from.
+        let mut best: Option<(Summary, Vec<Vec<f64>>)> = None;
+        for set in [&TRUNK_MARKERS[..], &HEAD_AND_TRUNK_MARKERS[..]] {
+            let q0 = monocular_init(input, opts, &zp, &t, set)?;
+            let mut fp = build(input, opts, &q0)?;
+            let s = fp.problem.solve(&SolverOptions {
+                max_iterations: MONO_PROBE_ITERATIONS,
+                ..opts.solver.clone()
+            });
+            if best
+                .as_ref()
+                .is_none_or(|(b, _)| s.final_cost < b.final_cost)
+            {
+                let q = fp
+                    .blocks
                     .iter()
-                    .filter_map(|&(i, j, len)| {
-                        let a = Input::usable(&input.points[0][f][i], opts.likelihood_threshold)?;
-                        let b = Input::usable(&input.points[0][f][j], opts.likelihood_threshold)?;
-                        let px = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
-                        (px > 10.0).then(|| focal * len / px)
-                    })
+                    .map(|&b| fp.problem.block(b).to_vec())
                     .collect();
-                median(&mut est).filter(|&s| s * norm < MAX_MONOCULAR_RANGE)
-            };
-            let Some(s) = plane.or(size) else { continue };
-            tt.push(t[f]);
-            for k in 0..3 {
-                xs[k].push(c[k] + s * d[k]);
+                best = Some((s, q));
             }
         }
-        let lines: Vec<(f64, f64)> = (0..3)
-            .map(|k| robust_line(&tt, &xs[k]))
-            .collect::<Option<_>>()
-            .ok_or_else(|| {
-                FteError::Input(format!(
-                    "monocular initialisation needs the trunk marker '{}' in at least two frames",
-                    sk.markers[zp.trunk].name
-                ))
-            })?;
-        let heading = lines[1].1.atan2(lines[0].1);
-        let psi = (heading - zp.forward) * zp.yaw.1;
-        let o = rotz(heading - zp.forward, zp.offsets[zp.trunk]);
-        let q = (0..nf)
-            .map(|f| {
-                let mut qf = vec![0.0; sk.n_coords()];
-                qf[zp.yaw.0] = psi;
-                for k in 0..3 {
-                    qf[root[k].index] = (lines[k].0 + lines[k].1 * t[f] - o[k]) * root[k].sign;
-                }
-                qf
-            })
-            .collect();
-        Ok((q, None))
+        let (s, q) = best.expect("two starts");
+        Ok((q, Some(s)))
     }
 }
 
+/// Yaw hypotheses per frame in the monocular initialisation.
+const MONO_YAWS: usize = 8;
+
+/// Iterations of the full problem that decide between the monocular starts.
+const MONO_PROBE_ITERATIONS: usize = 20;
+
+/// Head and trunk markers: their layout barely changes with the gait, unlike legs and tail.
+const HEAD_AND_TRUNK_MARKERS: [&str; 10] = [
+    "nose",
+    "r_eye",
+    "l_eye",
+    "neck_base",
+    "spine",
+    "tail_base",
+    "r_shoulder",
+    "l_shoulder",
+    "r_hip",
+    "l_hip",
+];
+
+/// Markers of the trunk alone: unlike the head, whose yaw and pitch change the body's apparent length
+/// (and so the depth a rigid fit finds).
+const TRUNK_MARKERS: [&str; 7] = [
+    "neck_base",
+    "spine",
+    "tail_base",
+    "r_shoulder",
+    "l_shoulder",
+    "r_hip",
+    "l_hip",
+];
+
+/// One frame's observations of camera 0 of the given markers, with weights 1/σ.
+fn frame_obs(input: &Input, opts: &Options, f: usize, markers: &[usize]) -> Vec<Obs> {
+    let sk = &input.skeleton;
+    markers
+        .iter()
+        .filter_map(|&l| {
+            Input::usable(&input.points[0][f][l], opts.likelihood_threshold).map(|uv| Obs {
+                camera: 0,
+                marker: l,
+                uv,
+                weight: 1.0 / sk.markers[l].sigma_px,
+            })
+        })
+        .collect()
+}
+
+/// Bounds that free only the root position and yaw (every other coordinate held at 0).
+fn rigid_bounds(sk: &Skeleton, zp: &ZeroPose) -> (Vec<f64>, Vec<f64>) {
+    let (mut lo, mut hi) = (vec![0.0; sk.n_coords()], vec![0.0; sk.n_coords()]);
+    for r in sk.root_position().iter().map(|r| r.index).chain([zp.yaw.0]) {
+        lo[r] = f64::NEG_INFINITY;
+        hi[r] = f64::INFINITY;
+    }
+    (lo, hi)
+}
+
+/// Coordinates of the zero pose turned to world heading `heading` with the trunk marker at `x`.
+fn placed(sk: &Skeleton, zp: &ZeroPose, heading: f64, x: [f64; 3]) -> Vec<f64> {
+    let mut q = vec![0.0; sk.n_coords()];
+    q[zp.yaw.0] = (heading - zp.forward) * zp.yaw.1;
+    let o = rotz(heading - zp.forward, zp.offsets[zp.trunk]);
+    for (k, r) in sk.root_position().iter().enumerate() {
+        q[r.index] = (x[k] - o[k]) * r.sign;
+    }
+    q
+}
+
+/// Monocular initialisation: per frame, the rigid zero pose (root position + yaw) is fitted to the 2-D
+/// points from several headings, starting at the depth the apparent trunk size gives; the best fit per
+/// frame gives a depth along the trunk's viewing ray and a heading. Depth is then smoothed by a robust
+/// straight line over time (a running animal's depth changes slowly) and the heading by a running median
+/// around the consensus heading (frames whose best fit is the mirror image of a foreshortened body take
+/// their best hypothesis near the consensus instead).
+fn monocular_init(
+    input: &Input,
+    opts: &Options,
+    zp: &ZeroPose,
+    t: &[f64],
+    rigid_markers: &[&str],
+) -> Result<Vec<Vec<f64>>, FteError> {
+    let sk = &input.skeleton;
+    let nf = input.n_frames();
+    let cam = &input.cameras[0];
+    let segs: Vec<(usize, usize, f64)> = [
+        ("neck_base", "spine"),
+        ("spine", "tail_base"),
+        ("neck_base", "tail_base"),
+    ]
+    .iter()
+    .filter_map(|(a, b)| {
+        let (i, j) = (sk.marker_index(a)?, sk.marker_index(b)?);
+        let (p, q) = (zp.offsets[i], zp.offsets[j]);
+        Some((
+            i,
+            j,
+            ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt(),
+        ))
+    })
+    .collect();
+    let focal = 0.5 * (cam.intrinsics.fx + cam.intrinsics.fy);
+    let (lo, hi) = rigid_bounds(sk, zp);
+    let mut rigid: Vec<usize> = rigid_markers
+        .iter()
+        .filter_map(|m| sk.marker_index(m))
+        .collect();
+    if rigid.len() < 4 {
+        rigid = (0..sk.n_markers()).collect();
+    }
+    let cauchy: Arc<dyn LossFunction> = Arc::new(CauchyLoss { scale: 10.0 });
+    // Per frame: (frame index, camera centre, unit ray of the trunk, depth along it, heading, cost).
+    /// (frame index, camera centre, unit ray of the trunk marker, depth along it, heading).
+    type Fit = (usize, [f64; 3], [f64; 3], f64, f64);
+    let mut fits: Vec<Fit> = vec![];
+    type Hyps = Vec<(f64, f64, f64)>;
+    let mut frame_hyps: Vec<(usize, [f64; 3], [f64; 3], Hyps)> = vec![];
+    for f in 0..nf {
+        let ext = input.extrinsics(f)?;
+        let obs = frame_obs(input, opts, f, &rigid);
+        let trunk_uv = Input::usable(&input.points[0][f][zp.trunk], opts.likelihood_threshold);
+        let Some(n) = trunk_uv.and_then(|uv| cam.undistort(uv)) else {
+            continue;
+        };
+        if obs.len() < 4 {
+            continue;
+        }
+        let c = ext[0].centre();
+        let d = [0, 1, 2].map(|k| ext[0].r[0][k] * n[0] + ext[0].r[1][k] * n[1] + ext[0].r[2][k]);
+        let norm = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        let d = d.map(|v| v / norm);
+        let mut est: Vec<f64> = segs
+            .iter()
+            .filter_map(|&(i, j, len)| {
+                let a = Input::usable(&input.points[0][f][i], opts.likelihood_threshold)?;
+                let b = Input::usable(&input.points[0][f][j], opts.likelihood_threshold)?;
+                let px = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+                (px > 10.0).then(|| focal * len / px * norm)
+            })
+            .collect();
+        let s0 = median(&mut est)
+            .unwrap_or(5.0)
+            .clamp(1.0, MAX_MONOCULAR_RANGE);
+        let x0 = [0, 1, 2].map(|k| c[k] + s0 * d[k]);
+        let mut hyps: Vec<(f64, f64, f64)> = vec![];
+        for y in 0..MONO_YAWS {
+            let heading = y as f64 * std::f64::consts::TAU / MONO_YAWS as f64;
+            let mut p = Problem::new();
+            p.set_threads(1);
+            let b = p.add_parameter_block(&placed(sk, zp, heading, x0));
+            p.set_bounds(b, &lo, &hi);
+            let fm = FrameMeasurements {
+                skeleton: sk.clone(),
+                cameras: input.cameras.clone(),
+                extrinsics: ext.clone(),
+                obs: obs.clone(),
+            };
+            p.add_residual_block("measurement", Box::new(fm), Some(cauchy.clone()), &[b]);
+            let s = p.solve(&SolverOptions {
+                max_iterations: 12,
+                function_tolerance: 1e-4,
+                ..Default::default()
+            });
+            let q = p.block(b);
+            let x = sk.markers(q)[zp.trunk];
+            let s_ray = (0..3).map(|k| (x[k] - c[k]) * d[k]).sum::<f64>();
+            if s_ray > 0.0 && s_ray < MAX_MONOCULAR_RANGE && s.final_cost.is_finite() {
+                hyps.push((s.final_cost, s_ray, q[zp.yaw.0] * zp.yaw.1 + zp.forward));
+            }
+        }
+        if !hyps.is_empty() {
+            frame_hyps.push((f, c, d, hyps));
+        }
+    }
+    // Consensus heading: the direction that most frames' best hypotheses lie within ±30° of; then per
+    // frame the best hypothesis within ±45° of it (mirror-image fits of a foreshortened body are dropped).
+    let wrap = |a: f64| {
+        (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
+    };
+    let winner = |h: &[(f64, f64, f64)]| {
+        h.iter()
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .copied()
+            .expect("non-empty")
+    };
+    let consensus = (0..72)
+        .map(|i| i as f64 * 5f64.to_radians())
+        .max_by_key(|&hc| {
+            frame_hyps
+                .iter()
+                .filter(|fh| wrap(winner(&fh.3).2 - hc).abs() < 30f64.to_radians())
+                .count()
+        })
+        .expect("72 candidates");
+    for (f, c, d, hyps) in &frame_hyps {
+        let near: Vec<(f64, f64, f64)> = hyps
+            .iter()
+            .filter(|h| wrap(h.2 - consensus).abs() < 45f64.to_radians())
+            .copied()
+            .collect();
+        if !near.is_empty() {
+            let (_, s, heading) = winner(&near);
+            fits.push((*f, *c, *d, s, heading));
+        }
+    }
+    if fits.len() < 2 {
+        return Err(FteError::Input(format!(
+            "monocular initialisation needs the trunk marker '{}' and a few other points in at least two frames",
+            sk.markers[zp.trunk].name
+        )));
+    }
+    let ft: Vec<f64> = fits.iter().map(|x| t[x.0]).collect();
+    let fs: Vec<f64> = fits.iter().map(|x| x.3).collect();
+    let depth = robust_line(&ft, &fs).expect("two or more frames");
+    // Headings unwrapped around their circular median, then a running median over 5 fitted frames.
+    let (sx, sy) = fits
+        .iter()
+        .fold((0.0, 0.0), |(a, b), x| (a + x.4.cos(), b + x.4.sin()));
+    let mean_h = sy.atan2(sx);
+    let wrap = |a: f64| {
+        (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
+    };
+    let hs: Vec<f64> = fits.iter().map(|x| mean_h + wrap(x.4 - mean_h)).collect();
+    let hs: Vec<f64> = (0..hs.len())
+        .map(|i| median(&mut hs[i.saturating_sub(2)..(i + 3).min(hs.len())].to_vec()).unwrap())
+        .collect();
+    // Every frame: nearest fitted frame's ray and heading, depth from the line.
+    Ok((0..nf)
+        .map(|f| {
+            let k = (0..fits.len())
+                .min_by_key(|&k| fits[k].0.abs_diff(f))
+                .expect("two or more frames");
+            let (_, c, d, _, _) = fits[k];
+            let s = (depth.0 + depth.1 * t[f]).clamp(1.0, MAX_MONOCULAR_RANGE);
+            placed(sk, zp, hs[k], [0, 1, 2].map(|i| c[i] + s * d[i]))
+        })
+        .collect())
+}
+
 fn add_model(p: &mut Problem, input: &Input, blocks: &[usize]) -> Result<(), FteError> {
-    let (rows, sigma) = input.skeleton.model_map().map_err(|e| FteError::Input(e.to_string()))?;
+    let (rows, sigma) = input
+        .skeleton
+        .model_map()
+        .map_err(|e| FteError::Input(e.to_string()))?;
     let (rows, sigma) = (Arc::new(rows), Arc::new(sigma));
     for n in 3..blocks.len() {
         p.add_residual_block(
             "model",
-            Box::new(ConstantAcceleration { fps2: input.fps * input.fps, rows: rows.clone(), sigma: sigma.clone() }),
+            Box::new(ConstantAcceleration {
+                fps2: input.fps * input.fps,
+                rows: rows.clone(),
+                sigma: sigma.clone(),
+            }),
             None,
             &[blocks[n - 3], blocks[n - 2], blocks[n - 1], blocks[n]],
         );
@@ -485,7 +782,12 @@ pub fn build(input: &Input, opts: &Options, q0: &[Vec<f64>]) -> Result<FteProble
         for (c, cam_pts) in input.points.iter().enumerate() {
             for (l, pt) in cam_pts[f].iter().enumerate() {
                 match Input::usable(pt, opts.likelihood_threshold) {
-                    Some(uv) => obs.push(Obs { camera: c, marker: l, uv, weight: 1.0 / sk.markers[l].sigma_px }),
+                    Some(uv) => obs.push(Obs {
+                        camera: c,
+                        marker: l,
+                        uv,
+                        weight: 1.0 / sk.markers[l].sigma_px,
+                    }),
                     None if pt.is_some() => dropped += 1,
                     None => {}
                 }
@@ -495,31 +797,61 @@ pub fn build(input: &Input, opts: &Options, q0: &[Vec<f64>]) -> Result<FteProble
         if !obs.is_empty() {
             p.add_residual_block(
                 "measurement",
-                Box::new(FrameMeasurements { skeleton: sk.clone(), cameras: input.cameras.clone(), extrinsics: ext, obs }),
+                Box::new(FrameMeasurements {
+                    skeleton: sk.clone(),
+                    cameras: input.cameras.clone(),
+                    extrinsics: ext,
+                    obs,
+                }),
                 Some(loss.clone()),
                 &[blocks[f]],
             );
         }
     }
     add_model(&mut p, input, &blocks)?;
-    Ok(FteProblem { problem: p, blocks, used, dropped })
+    Ok(FteProblem {
+        problem: p,
+        blocks,
+        used,
+        dropped,
+    })
 }
 
 /// Initialise, build and solve. `configure` may add residual blocks (priors) before the solve.
-pub fn reconstruct(input: &Input, opts: &Options, configure: impl FnOnce(&mut FteProblem)) -> Result<Solution, FteError> {
+pub fn reconstruct(
+    input: &Input,
+    opts: &Options,
+    configure: impl FnOnce(&mut FteProblem),
+) -> Result<Solution, FteError> {
     let t0 = Instant::now();
     let (q0, init_summary) = initialise(input, opts)?;
     let init_seconds = t0.elapsed().as_secs_f64();
     let mut fp = build(input, opts, &q0)?;
     configure(&mut fp);
     let summary = fp.problem.solve(&opts.solver);
-    let q: Vec<Vec<f64>> = fp.blocks.iter().map(|&b| fp.problem.block(b).to_vec()).collect();
+    let q: Vec<Vec<f64>> = fp
+        .blocks
+        .iter()
+        .map(|&b| fp.problem.block(b).to_vec())
+        .collect();
     let positions = q.iter().map(|qf| input.skeleton.markers(qf)).collect();
-    Ok(Solution { q, positions, init_summary, summary, init_seconds, used_observations: fp.used, dropped_observations: fp.dropped })
+    Ok(Solution {
+        q,
+        positions,
+        init_summary,
+        summary,
+        init_seconds,
+        used_observations: fp.used,
+        dropped_observations: fp.dropped,
+    })
 }
 
 /// Reprojection errors (px) of the used observations: (camera, marker, error).
-pub fn reprojection_errors(input: &Input, positions: &[Vec<[f64; 3]>], threshold: f64) -> Result<Vec<(usize, usize, f64)>, FteError> {
+pub fn reprojection_errors(
+    input: &Input,
+    positions: &[Vec<[f64; 3]>],
+    threshold: f64,
+) -> Result<Vec<(usize, usize, f64)>, FteError> {
     let mut out = vec![];
     for (f, pos) in positions.iter().enumerate() {
         let ext = input.extrinsics(f)?;
@@ -527,7 +859,11 @@ pub fn reprojection_errors(input: &Input, positions: &[Vec<[f64; 3]>], threshold
             for (l, pt) in input.points[c][f].iter().enumerate() {
                 if let Some(uv) = Input::usable(pt, threshold) {
                     if let Some(p) = cam.project(&ext[c], pos[l]) {
-                        out.push((c, l, ((p[0] - uv[0]).powi(2) + (p[1] - uv[1]).powi(2)).sqrt()));
+                        out.push((
+                            c,
+                            l,
+                            ((p[0] - uv[0]).powi(2) + (p[1] - uv[1]).powi(2)).sqrt(),
+                        ));
                     }
                 }
             }
@@ -554,7 +890,12 @@ pub fn stats(v: &[f64]) -> Option<(f64, f64, f64)> {
 /// model slacks vanish, as at AcinoSet's optimum) + Σ ρ(w·(π(FK) − meas)) over every present 2-D point,
 /// where w = 1/σ if its likelihood passes the threshold and 0 (cost ρ(0)) otherwise. Returns
 /// (model term, measurement term).
-pub fn acinoset_objective(input: &Input, q: &[Vec<f64>], threshold: f64, loss: &RedescendingLoss) -> Result<(f64, f64), FteError> {
+pub fn acinoset_objective(
+    input: &Input,
+    q: &[Vec<f64>],
+    threshold: f64,
+    loss: &RedescendingLoss,
+) -> Result<(f64, f64), FteError> {
     let sk = &input.skeleton;
     let (rows, sig) = sk.model_map().map_err(|e| FteError::Input(e.to_string()))?;
     let fps2 = input.fps * input.fps;
@@ -578,7 +919,10 @@ pub fn acinoset_objective(input: &Input, q: &[Vec<f64>], threshold: f64, loss: &
                         let w = 1.0 / sk.markers[l].sigma_px;
                         let (a, b) = match cam.project(&ext[c], pos[l]) {
                             Some(p) => ((p[0] - uv[0]) * w, (p[1] - uv[1]) * w),
-                            None => (problem::BEHIND_CAMERA_RESIDUAL, problem::BEHIND_CAMERA_RESIDUAL),
+                            None => (
+                                problem::BEHIND_CAMERA_RESIDUAL,
+                                problem::BEHIND_CAMERA_RESIDUAL,
+                            ),
                         };
                         meas += loss.rho_e(a.abs()).0 + loss.rho_e(b.abs()).0;
                     }
@@ -594,7 +938,11 @@ pub fn acinoset_objective(input: &Input, q: &[Vec<f64>], threshold: f64, loss: &
 /// whose reprojection error exceeds `max_px` are removed and the problem can be solved again from the
 /// first solution. Points that carry a likelihood are left to the threshold. Returns the new input and
 /// the number of points removed.
-pub fn without_gross_outliers(input: &Input, positions: &[Vec<[f64; 3]>], max_px: f64) -> Result<(Input, usize), FteError> {
+pub fn without_gross_outliers(
+    input: &Input,
+    positions: &[Vec<[f64; 3]>],
+    max_px: f64,
+) -> Result<(Input, usize), FteError> {
     let mut out = input.clone();
     let mut removed = 0;
     for f in 0..input.n_frames() {

@@ -1,7 +1,9 @@
 //! Data-driven prior terms of monocular FTE (monocular-reference.md §5–§7) as residual blocks.
 //!
-//! * [`PosePriorBlock`] — one per frame: the Gaussian-mixture negative log-likelihood of the 22 pose
-//!   coordinates `x[6..28]`. The solver sees the **max-mixture** least-squares surrogate
+//! * [`ExactPosePriorBlock`] (the default) — one per frame: the exact Gaussian-mixture negative
+//!   log-likelihood of the 22 pose coordinates `x[6..28]` in a least-squares form whose objective and
+//!   gradient equal the NLL's (responsibility-weighted whitened residuals plus a constant residual).
+//! * [`PosePriorBlock`] — the alternative: the solver sees the **max-mixture** least-squares surrogate
 //!   `min_j (c_j + ½‖U_j(x − μ_j)‖²)`, the component re-chosen at every evaluation, and reports the exact
 //!   NLL `−ln Σ_j w_j N(x; μ_j, Σ_j)` (log-sum-exp) as the term's cost. The surrogate is an upper bound
 //!   of the NLL, tight to within `ln K`, and equal to it wherever one component dominates.
@@ -16,8 +18,8 @@
 //! [`PriorTerms`] scales either term (`weight = 1` is the paper's).
 
 use crate::{FteError, FteProblem};
-use acinonyx_prior::{MotionPrior, PosePrior, Prior, COORD_NAMES, N_COORDS, POSE_DIM, POSE_OFFSET};
 use acinonyx_model::Skeleton;
+use acinonyx_prior::{MotionPrior, PosePrior, Prior, COORD_NAMES, N_COORDS, POSE_DIM, POSE_OFFSET};
 use acinonyx_solver::CostFunction;
 use std::sync::Arc;
 
@@ -27,7 +29,7 @@ use std::sync::Arc;
 /// Residuals (23): `r[0..22] = √(w/2)·U_j*(x[6..28] − μ_j*)` and `r[22] = √(w·(c_j* + K))` with zero
 /// Jacobian, where `j*` minimises `c_j + ½‖U_j(x − μ_j)‖²` at the current point (the most likely
 /// component, re-chosen every evaluation), `c_j = −ln w_j + ½ ln det(2πΣ_j)` and
-/// `K = −min_j c_j ≥ ` so that every `c_j + K ≥ 0`. Hence
+/// `K = −min_j c_j`, so that every `c_j + K ≥ 0`. Hence
 /// `Σ r² = w·(min_j [c_j + ½‖U_j(x − μ_j)‖²] + K)`: the max-mixture NLL plus the constant `w·K`, which
 /// keeps the component constants in the objective (switching to a broader component costs its
 /// `c_j`) without being a negative square. [`CostFunction::reported_cost`] is the exact `w·NLL(x)`
@@ -41,8 +43,14 @@ pub struct PosePriorBlock {
 impl PosePriorBlock {
     /// A block with weight `weight` (1 = the paper's).
     pub fn new(pose: Arc<PosePrior>, weight: f64) -> Self {
-        let offset = -(0..pose.n_components()).map(|j| pose.component_constant(j)).fold(f64::INFINITY, f64::min);
-        PosePriorBlock { pose, weight, offset }
+        let offset = -(0..pose.n_components())
+            .map(|j| pose.component_constant(j))
+            .fold(f64::INFINITY, f64::min);
+        PosePriorBlock {
+            pose,
+            weight,
+            offset,
+        }
     }
     /// The constant `K = −min_j c_j` added to the surrogate (before the weight).
     pub fn offset(&self) -> f64 {
@@ -67,7 +75,8 @@ impl CostFunction for PosePriorBlock {
         for (ri, wi) in r.iter_mut().zip(&w) {
             *ri = s * wi;
         }
-        r[POSE_DIM] = (self.weight * (self.pose.component_constant(j) + self.offset).max(0.0)).sqrt();
+        r[POSE_DIM] =
+            (self.weight * (self.pose.component_constant(j) + self.offset).max(0.0)).sqrt();
         if let Some(jac) = jac {
             let jb = &mut jac[0];
             jb.fill(0.0);
@@ -108,8 +117,15 @@ impl ExactPosePriorBlock {
     /// A block with weight `weight` (1 = the paper's).
     pub fn new(pose: Arc<PosePrior>, weight: f64) -> Self {
         let k = pose.n_components();
-        let offset = -(0..k).map(|j| pose.component_constant(j)).fold(f64::INFINITY, f64::min) + (k as f64).ln();
-        ExactPosePriorBlock { pose, weight, offset }
+        let offset = -(0..k)
+            .map(|j| pose.component_constant(j))
+            .fold(f64::INFINITY, f64::min)
+            + (k as f64).ln();
+        ExactPosePriorBlock {
+            pose,
+            weight,
+            offset,
+        }
     }
     /// The constant `K` added to the NLL (before the weight).
     pub fn offset(&self) -> f64 {
@@ -186,7 +202,15 @@ impl CostFunction for MotionPriorBlock {
         for p in 0..N_COORDS {
             let row = &coef[p * n_in..(p + 1) * n_in];
             let pred: f64 = m.intercept()[p]
-                + (0..win).map(|lag| row[lag * N_COORDS..(lag + 1) * N_COORDS].iter().zip(params[lag]).map(|(c, x)| c * x).sum::<f64>()).sum::<f64>();
+                + (0..win)
+                    .map(|lag| {
+                        row[lag * N_COORDS..(lag + 1) * N_COORDS]
+                            .iter()
+                            .zip(params[lag])
+                            .map(|(c, x)| c * x)
+                            .sum::<f64>()
+                    })
+                    .sum::<f64>();
             r[p] = sw * (params[win][p] - pred) / m.sigma()[p];
         }
         if let Some(jac) = jac {
@@ -226,9 +250,15 @@ pub struct PriorTerms {
 }
 
 impl Default for PriorTerms {
-    /// Both terms at the paper's weight 1.
+    /// Both terms at the paper's weight 1, the pose term as the exact NLL.
     fn default() -> Self {
-        PriorTerms { pose: true, motion: true, pose_weight: 1.0, motion_weight: 1.0, exact_pose: false }
+        PriorTerms {
+            pose: true,
+            motion: true,
+            pose_weight: 1.0,
+            motion_weight: 1.0,
+            exact_pose: true,
+        }
     }
 }
 
@@ -236,7 +266,12 @@ impl Default for PriorTerms {
 ///
 /// `skeleton` is the problem's skeleton; it must have exactly the prior's 28 reduced coordinates in
 /// the prior's order (`cheetah-24`), else an error names the first difference.
-pub fn add_priors(fp: &mut FteProblem, skeleton: &Skeleton, prior: &Prior, terms: &PriorTerms) -> Result<(), FteError> {
+pub fn add_priors(
+    fp: &mut FteProblem,
+    skeleton: &Skeleton,
+    prior: &Prior,
+    terms: &PriorTerms,
+) -> Result<(), FteError> {
     let coord_names = skeleton.coord_names();
     if coord_names != COORD_NAMES.as_slice() {
         let first_diff = (0..coord_names.len().max(N_COORDS))
@@ -251,9 +286,14 @@ pub fn add_priors(fp: &mut FteProblem, skeleton: &Skeleton, prior: &Prior, terms
             COORD_NAMES.get(first_diff)
         )));
     }
-    for (name, w) in [("pose_weight", terms.pose_weight), ("motion_weight", terms.motion_weight)] {
+    for (name, w) in [
+        ("pose_weight", terms.pose_weight),
+        ("motion_weight", terms.motion_weight),
+    ] {
         if !(w.is_finite() && w >= 0.0) {
-            return Err(FteError::Input(format!("prior {name} must be a finite number ≥ 0, got {w}")));
+            return Err(FteError::Input(format!(
+                "prior {name} must be a finite number ≥ 0, got {w}"
+            )));
         }
     }
     if terms.pose {
@@ -264,7 +304,8 @@ pub fn add_priors(fp: &mut FteProblem, skeleton: &Skeleton, prior: &Prior, terms
             } else {
                 Box::new(PosePriorBlock::new(pose.clone(), terms.pose_weight))
             };
-            fp.problem.add_residual_block("pose_prior", block, None, &[b]);
+            fp.problem
+                .add_residual_block("pose_prior", block, None, &[b]);
         }
     }
     if terms.motion {
@@ -285,14 +326,19 @@ pub fn add_priors(fp: &mut FteProblem, skeleton: &Skeleton, prior: &Prior, terms
 #[cfg(test)]
 mod tests {
     use super::*;
-    use acinonyx_prior::{GaussianMixture, GmmOptions, MotionOptions, TrainingInfo, TrainingMetrics};
+    use acinonyx_prior::{
+        GaussianMixture, GmmOptions, MotionOptions, TrainingInfo, TrainingMetrics,
+    };
     use acinonyx_solver::{check_jacobians, Problem};
 
     /// Deterministic pseudo-random numbers in (−1, 1).
     struct Lcg(u64);
     impl Lcg {
         fn next(&mut self) -> f64 {
-            self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
         }
     }
@@ -301,20 +347,36 @@ mod tests {
         let mut weights: Vec<f64> = (0..k).map(|_| 1.0 + rng.next().abs()).collect();
         let sum: f64 = weights.iter().sum();
         weights.iter_mut().for_each(|w| *w /= sum);
-        let means = (0..k).map(|_| std::array::from_fn(|_| 0.3 * rng.next())).collect();
+        let means = (0..k)
+            .map(|_| std::array::from_fn(|_| 0.3 * rng.next()))
+            .collect();
         let covs = (0..k)
             .map(|_| {
                 // A Aᵀ + 0.01 I, A with entries ~ 0.1.
-                let a: [[f64; POSE_DIM]; POSE_DIM] = std::array::from_fn(|_| std::array::from_fn(|_| 0.1 * rng.next()));
-                std::array::from_fn(|i| std::array::from_fn(|j| (0..POSE_DIM).map(|l| a[i][l] * a[j][l]).sum::<f64>() + if i == j { 0.01 } else { 0.0 }))
+                let a: [[f64; POSE_DIM]; POSE_DIM] =
+                    std::array::from_fn(|_| std::array::from_fn(|_| 0.1 * rng.next()));
+                std::array::from_fn(|i| {
+                    std::array::from_fn(|j| {
+                        (0..POSE_DIM).map(|l| a[i][l] * a[j][l]).sum::<f64>()
+                            + if i == j { 0.01 } else { 0.0 }
+                    })
+                })
             })
             .collect();
         GaussianMixture::from_parts(weights, means, covs).unwrap()
     }
 
     fn motion(rng: &mut Lcg, window: usize) -> MotionPrior {
-        let coef = (0..N_COORDS * N_COORDS * window).map(|_| 0.2 * rng.next()).collect();
-        MotionPrior::from_parts(window, coef, std::array::from_fn(|_| rng.next()), std::array::from_fn(|_| 0.05 + rng.next().abs())).unwrap()
+        let coef = (0..N_COORDS * N_COORDS * window)
+            .map(|_| 0.2 * rng.next())
+            .collect();
+        MotionPrior::from_parts(
+            window,
+            coef,
+            std::array::from_fn(|_| rng.next()),
+            std::array::from_fn(|_| 0.05 + rng.next().abs()),
+        )
+        .unwrap()
     }
 
     fn state(rng: &mut Lcg) -> Vec<f64> {
@@ -335,7 +397,10 @@ mod tests {
             // Σ r² = max-mixture NLL + K; reported = exact NLL; NLL ≤ surrogate ≤ NLL + ln K.
             let sq: f64 = r.iter().map(|v| v * v).sum();
             let (_, best) = pose.best_component(&xp);
-            assert!((sq - (best + block.offset())).abs() < 1e-9 * sq.max(1.0), "{sq} vs {best}");
+            assert!(
+                (sq - (best + block.offset())).abs() < 1e-9 * sq.max(1.0),
+                "{sq} vs {best}"
+            );
             let nll = pose.nll(&xp);
             assert_eq!(block.reported_cost(&[&x]), Some(nll));
             assert!(nll <= best + 1e-12 && best <= nll + (4f64).ln() + 1e-12);
@@ -363,20 +428,33 @@ mod tests {
             // Σ r² = w (NLL + K).
             let (nll, grad) = pose.nll_and_grad(&xp);
             let sq: f64 = r.iter().map(|v| v * v).sum();
-            assert!((sq - w * (nll + block.offset())).abs() < 1e-9 * sq.max(1.0), "{sq} vs {nll}");
+            assert!(
+                (sq - w * (nll + block.offset())).abs() < 1e-9 * sq.max(1.0),
+                "{sq} vs {nll}"
+            );
             assert_eq!(block.reported_cost(&[&x]), Some(w * nll));
             // 2 Jᵀ r = w ∇NLL, against the analytic gradient and central differences of the NLL.
             for c in 0..N_COORDS {
                 let g: f64 = 2.0 * (0..m).map(|i| jac[0][i * N_COORDS + c] * r[i]).sum::<f64>();
-                let want = if c >= POSE_OFFSET { w * grad[c - POSE_OFFSET] } else { 0.0 };
-                assert!((g - want).abs() < 1e-9 * want.abs().max(1.0), "coordinate {c}: {g} vs {want}");
+                let want = if c >= POSE_OFFSET {
+                    w * grad[c - POSE_OFFSET]
+                } else {
+                    0.0
+                };
+                assert!(
+                    (g - want).abs() < 1e-9 * want.abs().max(1.0),
+                    "coordinate {c}: {g} vs {want}"
+                );
                 if c >= POSE_OFFSET {
                     let h = 1e-6;
                     let (mut a, mut b) = (xp, xp);
                     a[c - POSE_OFFSET] += h;
                     b[c - POSE_OFFSET] -= h;
                     let fd = w * (pose.nll(&a) - pose.nll(&b)) / (2.0 * h);
-                    assert!((g - fd).abs() < 1e-5 * fd.abs().max(1.0), "coordinate {c}: {g} vs FD {fd}");
+                    assert!(
+                        (g - fd).abs() < 1e-5 * fd.abs().max(1.0),
+                        "coordinate {c}: {g} vs FD {fd}"
+                    );
                 }
             }
         }
@@ -392,7 +470,10 @@ mod tests {
         assert!(check_jacobians(&block, &p, 1e-6) < 1e-7);
         let mut r = vec![0.0; N_COORDS];
         assert!(block.evaluate(&p, &mut r, None));
-        let past: Vec<[f64; N_COORDS]> = xs[..3].iter().map(|v| std::array::from_fn(|i| v[i])).collect();
+        let past: Vec<[f64; N_COORDS]> = xs[..3]
+            .iter()
+            .map(|v| std::array::from_fn(|i| v[i]))
+            .collect();
         let pred = m.predict(&past);
         for i in 0..N_COORDS {
             let want = 2f64.sqrt() * (xs[3][i] - pred[i]) / m.sigma()[i];
@@ -453,7 +534,10 @@ mod tests {
             prob.add_residual_block("motion", cost, None, &blocks);
             prob.add_residual_block("pin", Box::new(Pin(xs[2].clone())), None, &[blocks[2]]);
             let s = prob.solve(&Default::default());
-            (s.term_costs.iter().find(|t| t.0 == "motion").unwrap().1, prob.block(blocks[0]).to_vec())
+            (
+                s.term_costs.iter().find(|t| t.0 == "motion").unwrap().1,
+                prob.block(blocks[0]).to_vec(),
+            )
         };
         let initial: f64 = {
             let mut r = vec![0.0; N_COORDS];
@@ -490,7 +574,12 @@ mod tests {
             selection: None,
             trainer: "test".into(),
         };
-        Prior { pose: mixture(rng, 3), motion: motion(rng, 2), training, metrics }
+        Prior {
+            pose: mixture(rng, 3),
+            motion: motion(rng, 2),
+            training,
+            metrics,
+        }
     }
 
     #[test]
@@ -498,23 +587,76 @@ mod tests {
         let mut rng = Lcg(5);
         let pr = prior(&mut rng);
         let mut problem = Problem::new();
-        let blocks: Vec<usize> = (0..6).map(|_| problem.add_parameter_block(&state(&mut rng))).collect();
-        let mut fp = FteProblem { problem, blocks, used: 0, dropped: 0 };
+        let blocks: Vec<usize> = (0..6)
+            .map(|_| problem.add_parameter_block(&state(&mut rng)))
+            .collect();
+        let mut fp = FteProblem {
+            problem,
+            blocks,
+            used: 0,
+            dropped: 0,
+        };
         let sk = acinonyx_model::cheetah24("jules");
         add_priors(&mut fp, &sk, &pr, &PriorTerms::default()).unwrap();
-        let s = fp.problem.solve(&acinonyx_solver::SolverOptions { max_iterations: 1, ..Default::default() });
-        // 6 pose blocks × 23 residuals + 4 motion blocks × 28.
-        assert_eq!(s.num_residuals, 6 * 23 + 4 * 28);
+        let s = fp.problem.solve(&acinonyx_solver::SolverOptions {
+            max_iterations: 1,
+            ..Default::default()
+        });
+        // 6 exact pose blocks × (3·22 + 1) residuals + 4 motion blocks × 28.
+        assert_eq!(s.num_residuals, 6 * 67 + 4 * 28);
         let reported: f64 = s.term_costs.iter().find(|t| t.0 == "pose_prior").unwrap().1;
         let exact: f64 = fp
             .blocks
             .iter()
-            .map(|&b| pr.pose.nll(&std::array::from_fn(|i| fp.problem.block(b)[POSE_OFFSET + i])))
+            .map(|&b| {
+                pr.pose.nll(&std::array::from_fn(|i| {
+                    fp.problem.block(b)[POSE_OFFSET + i]
+                }))
+            })
             .sum();
         assert!((reported - exact).abs() < 1e-9 * exact.abs().max(1.0));
-        let err = add_priors(&mut fp, &acinonyx_model::acinoset(), &pr, &PriorTerms::default()).unwrap_err();
+        // The max-mixture form: 23 residuals per frame, the same reported (exact) cost.
+        let mut fp2 = FteProblem {
+            problem: Problem::new(),
+            blocks: vec![],
+            used: 0,
+            dropped: 0,
+        };
+        fp2.blocks = fp
+            .blocks
+            .iter()
+            .map(|&b| fp2.problem.add_parameter_block(fp.problem.block(b)))
+            .collect();
+        let mm = PriorTerms {
+            motion: false,
+            exact_pose: false,
+            ..Default::default()
+        };
+        add_priors(&mut fp2, &sk, &pr, &mm).unwrap();
+        let s2 = fp2.problem.solve(&acinonyx_solver::SolverOptions {
+            max_iterations: 0,
+            ..Default::default()
+        });
+        assert_eq!(s2.num_residuals, 6 * 23);
+        let reported2 = s2
+            .term_costs
+            .iter()
+            .find(|t| t.0 == "pose_prior")
+            .unwrap()
+            .1;
+        assert!((reported2 - exact).abs() < 1e-9 * exact.abs().max(1.0));
+        let err = add_priors(
+            &mut fp,
+            &acinonyx_model::acinoset(),
+            &pr,
+            &PriorTerms::default(),
+        )
+        .unwrap_err();
         assert!(err.to_string().contains("differs at index"), "{err}");
-        let bad = PriorTerms { pose_weight: f64::NAN, ..Default::default() };
+        let bad = PriorTerms {
+            pose_weight: f64::NAN,
+            ..Default::default()
+        };
         assert!(add_priors(&mut fp, &sk, &pr, &bad).is_err());
     }
 }

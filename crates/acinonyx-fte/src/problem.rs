@@ -48,7 +48,8 @@ impl CostFunction for FrameMeasurements {
         match jac {
             Some(j) => {
                 fk_jac.resize(3 * l * p, 0.0);
-                self.skeleton.markers_with_jacobian(q, &mut pos, &mut fk_jac);
+                self.skeleton
+                    .markers_with_jacobian(q, &mut pos, &mut fk_jac);
                 let j = &mut j[0];
                 j.fill(0.0);
                 for (i, o) in self.obs.iter().enumerate() {
@@ -62,7 +63,8 @@ impl CostFunction for FrameMeasurements {
                                 for k in 0..3 {
                                     let f = o.weight * dj[a][k];
                                     if f != 0.0 {
-                                        let src = &fk_jac[(3 * o.marker + k) * p..(3 * o.marker + k + 1) * p];
+                                        let src = &fk_jac
+                                            [(3 * o.marker + k) * p..(3 * o.marker + k + 1) * p];
                                         for (d, s) in row.iter_mut().zip(src) {
                                             *d += f * s;
                                         }
@@ -81,7 +83,8 @@ impl CostFunction for FrameMeasurements {
                 let m: Vec<[f64; 3]> = self.skeleton.markers(q);
                 pos.copy_from_slice(&m);
                 for (i, o) in self.obs.iter().enumerate() {
-                    match self.cameras[o.camera].project(&self.extrinsics[o.camera], pos[o.marker]) {
+                    match self.cameras[o.camera].project(&self.extrinsics[o.camera], pos[o.marker])
+                    {
                         Some(uv) => {
                             r[2 * i] = o.weight * (uv[0] - o.uv[0]);
                             r[2 * i + 1] = o.weight * (uv[1] - o.uv[1]);
@@ -120,7 +123,9 @@ impl CostFunction for ConstantAcceleration {
     fn evaluate(&self, params: &[&[f64]], r: &mut [f64], jac: Option<&mut [Vec<f64>]>) -> bool {
         let p = params[0].len();
         for (i, row) in self.rows.iter().enumerate() {
-            let d: f64 = (0..4).map(|k| THIRD_DIFF[k] * row.iter().zip(params[k]).map(|(a, b)| a * b).sum::<f64>()).sum();
+            let d: f64 = (0..4)
+                .map(|k| THIRD_DIFF[k] * row.iter().zip(params[k]).map(|(a, b)| a * b).sum::<f64>())
+                .sum();
             r[i] = d * self.fps2 / self.sigma[i];
         }
         if let Some(j) = jac {
@@ -164,7 +169,8 @@ impl CostFunction for MarkerTargets {
         };
         let mut pos = vec![[0.0; 3]; l];
         let mut fk = vec![0.0; 3 * l * p];
-        self.skeleton.markers_with_jacobian(params[0], &mut pos, &mut fk);
+        self.skeleton
+            .markers_with_jacobian(params[0], &mut pos, &mut fk);
         for (i, (m, x)) in self.targets.iter().enumerate() {
             for k in 0..3 {
                 r[3 * i + k] = (pos[*m][k] - x[k]) / self.scale;

@@ -8,13 +8,21 @@ use crate::spec::*;
 use std::f64::consts::PI;
 
 fn coord(name: &str, sigma: f64, lo: Option<f64>, hi: Option<f64>) -> CoordinateSpec {
-    CoordinateSpec { name: name.into(), sigma, lower: lo, upper: hi }
+    CoordinateSpec {
+        name: name.into(),
+        sigma,
+        lower: lo,
+        upper: hi,
+    }
 }
 fn sym(name: &str, sigma: f64, b: f64) -> CoordinateSpec {
     coord(name, sigma, Some(-b), Some(b))
 }
 fn r(axis: Axis, c: &str) -> RotationSpec {
-    RotationSpec { axis, coordinate: c.into() }
+    RotationSpec {
+        axis,
+        coordinate: c.into(),
+    }
 }
 fn link(name: &str, parent: Option<&str>, origin: [f64; 3]) -> LinkSpec {
     LinkSpec {
@@ -31,7 +39,12 @@ fn link(name: &str, parent: Option<&str>, origin: [f64; 3]) -> LinkSpec {
     }
 }
 fn marker(name: &str, link: &str, offset: [f64; 3], sigma_px: f64) -> MarkerSpec {
-    MarkerSpec { name: name.into(), link: link.into(), offset, sigma_px }
+    MarkerSpec {
+        name: name.into(),
+        link: link.into(),
+        offset,
+        sigma_px,
+    }
 }
 
 /// AcinoSet's kinematic cheetah (fte-reference.md §2): 14 links, 20 markers, 25 coordinates with the
@@ -95,7 +108,12 @@ pub fn acinoset() -> Skeleton {
         tail1,
         hinge("l_shoulder", "front_torso", [-0.04, 0.08, -0.10], "theta_6"),
         hinge("l_front_knee", "l_shoulder", [0.0, 0.0, -0.24], "theta_7"),
-        hinge("r_shoulder", "front_torso", [-0.04, -0.08, -0.10], "theta_8"),
+        hinge(
+            "r_shoulder",
+            "front_torso",
+            [-0.04, -0.08, -0.10],
+            "theta_8",
+        ),
         hinge("r_front_knee", "r_shoulder", [0.0, 0.0, -0.24], "theta_9"),
         hinge("l_hip", "back_torso", [hip_x, 0.08, -0.06], "theta_10"),
         hinge("l_back_knee", "l_hip", [0.0, 0.0, -0.32], "theta_11"),
@@ -127,9 +145,10 @@ pub fn acinoset() -> Skeleton {
     ];
     let spec = SkeletonSpec {
         name: "acinoset".into(),
-        description: "AcinoSet (Joska et al. 2021) kinematic cheetah: 20 markers, 25 coordinates, passive \
+        description:
+            "AcinoSet (Joska et al. 2021) kinematic cheetah: 20 markers, 25 coordinates, passive \
                       Rz·Rx·Ry chains (active y-x-z intrinsic)"
-            .into(),
+                .into(),
         convention: Convention::Relative,
         coordinates,
         links,
@@ -169,7 +188,11 @@ pub struct CheetahParams {
 }
 
 const fn lp(mass: f64, length: f64, radius: f64) -> LinkParams {
-    LinkParams { mass, length, radius }
+    LinkParams {
+        mass,
+        length,
+        radius,
+    }
 }
 
 const R_B1: f64 = 0.09453803619658582;
@@ -191,8 +214,16 @@ pub fn cheetah_params(animal: &str) -> CheetahParams {
             neck: lp(0.4, 0.35, 0.1),
             tail0: lp(0.4, 0.28, 0.0255),
             tail1: lp(0.2, 0.36, 0.0255),
-            front: [lp(0.2052, 0.24, leg_t), lp(0.0816, 0.28, 0.005), lp(0.02, 0.155, 0.008)],
-            back: [lp(0.252, 0.27, leg_t), lp(0.12, 0.33, 0.01), lp(0.072, 0.245, 0.01)],
+            front: [
+                lp(0.2052, 0.24, leg_t),
+                lp(0.0816, 0.28, 0.005),
+                lp(0.02, 0.155, 0.008),
+            ],
+            back: [
+                lp(0.252, 0.27, leg_t),
+                lp(0.12, 0.33, 0.01),
+                lp(0.072, 0.245, 0.01),
+            ],
         },
         "phantom" => CheetahParams {
             base: lp(18.6, 0.296, R_B1),
@@ -200,8 +231,16 @@ pub fn cheetah_params(animal: &str) -> CheetahParams {
             neck: lp(0.4, 0.31, 0.1),
             tail0: lp(0.4, 0.28, 0.0255),
             tail1: lp(0.2, 0.36, 0.0255),
-            front: [lp(0.2052, 0.26, leg_t), lp(0.0816, 0.27, 0.005), lp(0.02, 0.125, 0.008)],
-            back: [lp(0.252, 0.26, leg_t), lp(0.12, 0.29, 0.01), lp(0.072, 0.265, 0.01)],
+            front: [
+                lp(0.2052, 0.26, leg_t),
+                lp(0.0816, 0.27, 0.005),
+                lp(0.02, 0.125, 0.008),
+            ],
+            back: [
+                lp(0.252, 0.26, leg_t),
+                lp(0.12, 0.29, 0.01),
+                lp(0.072, 0.265, 0.01),
+            ],
         },
         "shiraz" | "arabia" => {
             let arabia = animal.eq_ignore_ascii_case("arabia");
@@ -211,8 +250,16 @@ pub fn cheetah_params(animal: &str) -> CheetahParams {
                 neck: lp(0.4, 0.308, 0.1),
                 tail0: lp(0.4, 0.3, 0.0255),
                 tail1: lp(0.2, 0.3, 0.0255),
-                front: [lp(0.162, 0.242, leg_t), lp(0.067, 0.232, 0.008), lp(0.02, if arabia { 0.1 } else { 0.12 }, 0.008)],
-                back: [lp(0.189, 0.267, leg_t), lp(0.156, 0.278, 0.01), lp(0.06, 0.17, 0.01)],
+                front: [
+                    lp(0.162, 0.242, leg_t),
+                    lp(0.067, 0.232, 0.008),
+                    lp(0.02, if arabia { 0.1 } else { 0.12 }, 0.008),
+                ],
+                back: [
+                    lp(0.189, 0.267, leg_t),
+                    lp(0.156, 0.278, 0.01),
+                    lp(0.06, 0.17, 0.01),
+                ],
             }
         }
         _ => CheetahParams {
@@ -221,21 +268,61 @@ pub fn cheetah_params(animal: &str) -> CheetahParams {
             neck: lp(0.4, 0.308, 0.1),
             tail0: lp(0.4, 0.28, 0.0255),
             tail1: lp(0.2, 0.36, 0.0255),
-            front: [lp(0.2052, 0.24, leg_t), lp(0.0816, 0.28, 0.005), lp(0.02, 0.14, 0.008)],
-            back: [lp(0.252, 0.32, leg_t), lp(0.12, 0.25, 0.01), lp(0.072, 0.22, 0.01)],
+            front: [
+                lp(0.2052, 0.24, leg_t),
+                lp(0.0816, 0.28, 0.005),
+                lp(0.02, 0.14, 0.008),
+            ],
+            back: [
+                lp(0.252, 0.32, leg_t),
+                lp(0.12, 0.25, 0.01),
+                lp(0.072, 0.22, 0.01),
+            ],
         },
     }
 }
 
 /// A leg: thigh, calf and hock names, parent body, thigh origin in the parent frame, link parameters,
 /// and the (signed) coordinates of its three hinges.
-type LegSpec<'a> = (&'a str, &'a str, &'a str, &'a str, [f64; 3], [LinkParams; 3], [&'a str; 3]);
+type LegSpec<'a> = (
+    &'a str,
+    &'a str,
+    &'a str,
+    &'a str,
+    [f64; 3],
+    [LinkParams; 3],
+    [&'a str; 3],
+);
 
 /// Names of the 28 reduced coordinates of the 24-marker cheetah (columns of `dataset_full_pose.csv`).
 pub const CHEETAH24_COORDS: [&str; 28] = [
-    "base_x", "base_y", "base_z", "base_phi", "base_theta", "base_psi", "bodyF_phi", "bodyF_theta", "bodyF_psi", "neck_phi", "neck_theta",
-    "neck_psi", "tail0_theta", "tail0_psi", "tail1_theta", "tail1_psi", "ufl_theta", "lfl_theta", "hfl_theta",
-    "ufr_theta", "lfr_theta", "hfr_theta", "ubl_theta", "lbl_theta", "ubr_theta", "lbr_theta", "hbl_theta",
+    "base_x",
+    "base_y",
+    "base_z",
+    "base_phi",
+    "base_theta",
+    "base_psi",
+    "bodyF_phi",
+    "bodyF_theta",
+    "bodyF_psi",
+    "neck_phi",
+    "neck_theta",
+    "neck_psi",
+    "tail0_theta",
+    "tail0_psi",
+    "tail1_theta",
+    "tail1_psi",
+    "ufl_theta",
+    "lfl_theta",
+    "hfl_theta",
+    "ufr_theta",
+    "lfr_theta",
+    "hfr_theta",
+    "ubl_theta",
+    "lbl_theta",
+    "ubr_theta",
+    "lbr_theta",
+    "hbl_theta",
     "hbr_theta",
 ];
 
@@ -247,11 +334,12 @@ pub fn cheetah24(animal: &str) -> Skeleton {
     let (p6, t3, h) = (PI / 6.0, 2.0 * PI / 3.0, 3.0 * PI / 4.0);
     // Model σ of the 28 reduced coordinates: the paper's σ of the corresponding absolute angle.
     let s = [
-        4.0, 7.0, 5.0, 13.0, 9.0, 26.0, 10.0, 53.0, 34.0, 32.0, 18.0, 12.0, 90.0, 43.0, 118.0, 51.0, 247.0, 186.0,
-        91.0, 194.0, 164.0, 91.0, 295.0, 243.0, 334.0, 149.0, 132.0, 132.0,
+        4.0, 7.0, 5.0, 13.0, 9.0, 26.0, 10.0, 53.0, 34.0, 32.0, 18.0, 12.0, 90.0, 43.0, 118.0,
+        51.0, 247.0, 186.0, 91.0, 194.0, 164.0, 91.0, 295.0, 243.0, 334.0, 149.0, 132.0, 132.0,
     ];
     let n = &CHEETAH24_COORDS;
-    let mut coordinates: Vec<CoordinateSpec> = (0..28).map(|i| coord(n[i], s[i], None, None)).collect();
+    let mut coordinates: Vec<CoordinateSpec> =
+        (0..28).map(|i| coord(n[i], s[i], None, None)).collect();
     let mut lim = |i: usize, lo: f64, hi: f64| {
         coordinates[i].lower = Some(lo);
         coordinates[i].upper = Some(hi);
@@ -285,7 +373,13 @@ pub fn cheetah24(animal: &str) -> Skeleton {
         psi: psi.map(Into::into),
     };
     // Cylinder inertia about the COM: axial m r²/2, transverse m r²/4 + m L²/12.
-    let body = |name: &str, parent: Option<&str>, origin: [f64; 3], joint: EulerJointSpec, q: LinkParams, com: [f64; 3], axial: usize| {
+    let body = |name: &str,
+                parent: Option<&str>,
+                origin: [f64; 3],
+                joint: EulerJointSpec,
+                q: LinkParams,
+                com: [f64; 3],
+                axial: usize| {
         let mut l = link(name, parent, origin);
         l.joint = Some(joint);
         l.mass = Some(q.mass);
@@ -298,28 +392,129 @@ pub fn cheetah24(animal: &str) -> Skeleton {
     };
     use EulerJointKind::*;
     let (lb, lf, ln) = (p.base.length, p.body_f.length, p.neck.length);
-    let mut base = body("base", None, [0.0; 3], ej(Root, Some("base_phi"), Some("base_theta"), Some("base_psi")), p.base, [0.0; 3], 0);
+    let mut base = body(
+        "base",
+        None,
+        [0.0; 3],
+        ej(Root, Some("base_phi"), Some("base_theta"), Some("base_psi")),
+        p.base,
+        [0.0; 3],
+        0,
+    );
     base.position = Some(["base_x".into(), "base_y".into(), "base_z".into()]);
     let mut links = vec![
         base,
-        body("bodyF", Some("base"), [-lb / 2.0, 0.0, 0.0], ej(Free, Some("bodyF_phi"), Some("bodyF_theta"), Some("bodyF_psi")), p.body_f, [-lf / 2.0, 0.0, 0.0], 0),
-        body("neck", Some("bodyF"), [-lf, 0.0, 0.0], ej(Free, Some("neck_phi"), Some("neck_theta"), Some("neck_psi")), p.neck, [-ln / 2.0, 0.0, 0.0], 0),
-        body("tail0", Some("base"), [lb / 2.0, 0.0, 0.0], ej(HookeYz, None, Some("-tail0_theta"), Some("-tail0_psi")), p.tail0, [p.tail0.length / 2.0, 0.0, 0.0], 0),
-        body("tail1", Some("tail0"), [p.tail0.length, 0.0, 0.0], ej(HookeYz, None, Some("-tail1_theta"), Some("-tail1_psi")), p.tail1, [p.tail1.length / 2.0, 0.0, 0.0], 0),
+        body(
+            "bodyF",
+            Some("base"),
+            [-lb / 2.0, 0.0, 0.0],
+            ej(
+                Free,
+                Some("bodyF_phi"),
+                Some("bodyF_theta"),
+                Some("bodyF_psi"),
+            ),
+            p.body_f,
+            [-lf / 2.0, 0.0, 0.0],
+            0,
+        ),
+        body(
+            "neck",
+            Some("bodyF"),
+            [-lf, 0.0, 0.0],
+            ej(Free, Some("neck_phi"), Some("neck_theta"), Some("neck_psi")),
+            p.neck,
+            [-ln / 2.0, 0.0, 0.0],
+            0,
+        ),
+        body(
+            "tail0",
+            Some("base"),
+            [lb / 2.0, 0.0, 0.0],
+            ej(HookeYz, None, Some("-tail0_theta"), Some("-tail0_psi")),
+            p.tail0,
+            [p.tail0.length / 2.0, 0.0, 0.0],
+            0,
+        ),
+        body(
+            "tail1",
+            Some("tail0"),
+            [p.tail0.length, 0.0, 0.0],
+            ej(HookeYz, None, Some("-tail1_theta"), Some("-tail1_psi")),
+            p.tail1,
+            [p.tail1.length / 2.0, 0.0, 0.0],
+            0,
+        ),
     ];
     // Legs: (thigh, calf, hock) names, parent body, thigh origin in the parent frame, parameters, coordinates.
     let legs: [LegSpec; 4] = [
-        ("UFL", "LFL", "HFL", "bodyF", [-lf, -p.body_f.radius, 0.0], p.front, ["-ufl_theta", "-lfl_theta", "-hfl_theta"]),
-        ("UFR", "LFR", "HFR", "bodyF", [-lf, p.body_f.radius, 0.0], p.front, ["-ufr_theta", "-lfr_theta", "-hfr_theta"]),
-        ("UBL", "LBL", "HBL", "base", [lb / 2.0, -p.base.radius, 0.0], p.back, ["-ubl_theta", "-lbl_theta", "-hbl_theta"]),
-        ("UBR", "LBR", "HBR", "base", [lb / 2.0, p.base.radius, 0.0], p.back, ["-ubr_theta", "-lbr_theta", "-hbr_theta"]),
+        (
+            "UFL",
+            "LFL",
+            "HFL",
+            "bodyF",
+            [-lf, -p.body_f.radius, 0.0],
+            p.front,
+            ["-ufl_theta", "-lfl_theta", "-hfl_theta"],
+        ),
+        (
+            "UFR",
+            "LFR",
+            "HFR",
+            "bodyF",
+            [-lf, p.body_f.radius, 0.0],
+            p.front,
+            ["-ufr_theta", "-lfr_theta", "-hfr_theta"],
+        ),
+        (
+            "UBL",
+            "LBL",
+            "HBL",
+            "base",
+            [lb / 2.0, -p.base.radius, 0.0],
+            p.back,
+            ["-ubl_theta", "-lbl_theta", "-hbl_theta"],
+        ),
+        (
+            "UBR",
+            "LBR",
+            "HBR",
+            "base",
+            [lb / 2.0, p.base.radius, 0.0],
+            p.back,
+            ["-ubr_theta", "-lbr_theta", "-hbr_theta"],
+        ),
     ];
     // Paper link order (the order of its 54 absolute coordinates): UFL LFL HFL UFR LFR HFR UBL LBL UBR LBR HBL HBR.
     let leg_links = |(u, l, hk, parent, origin, q, c): LegSpec| {
         [
-            body(u, Some(parent), origin, ej(RevoluteY, None, Some(c[0]), None), q[0], [0.0, 0.0, -q[0].length / 2.0], 2),
-            body(l, Some(u), [0.0, 0.0, -q[0].length], ej(RevoluteY, None, Some(c[1]), None), q[1], [0.0, 0.0, -q[1].length / 2.0], 2),
-            body(hk, Some(l), [0.0, 0.0, -q[1].length], ej(RevoluteY, None, Some(c[2]), None), q[2], [0.0, 0.0, -q[2].length / 2.0], 2),
+            body(
+                u,
+                Some(parent),
+                origin,
+                ej(RevoluteY, None, Some(c[0]), None),
+                q[0],
+                [0.0, 0.0, -q[0].length / 2.0],
+                2,
+            ),
+            body(
+                l,
+                Some(u),
+                [0.0, 0.0, -q[0].length],
+                ej(RevoluteY, None, Some(c[1]), None),
+                q[1],
+                [0.0, 0.0, -q[1].length / 2.0],
+                2,
+            ),
+            body(
+                hk,
+                Some(l),
+                [0.0, 0.0, -q[1].length],
+                ej(RevoluteY, None, Some(c[2]), None),
+                q[2],
+                [0.0, 0.0, -q[2].length / 2.0],
+                2,
+            ),
         ]
     };
     let [fl, fr, bl, br] = legs.map(leg_links);
@@ -351,9 +546,14 @@ pub fn cheetah24(animal: &str) -> Skeleton {
     for (l, s) in links.iter_mut().zip(angle_sigma) {
         l.angle_sigma = Some(s);
     }
-    let sig = [1.20, 1.24, 1.18, 2.08, 2.04, 2.52, 2.73, 1.83, 3.47, 2.75, 2.69, 2.24, 3.40, 2.91, 2.85, 2.27, 3.26, 2.76, 2.33, 2.40, 3.53, 2.69, 2.49, 2.34];
+    let sig = [
+        1.20, 1.24, 1.18, 2.08, 2.04, 2.52, 2.73, 1.83, 3.47, 2.75, 2.69, 2.24, 3.40, 2.91, 2.85,
+        2.27, 3.26, 2.76, 2.33, 2.40, 3.53, 2.69, 2.49, 2.34,
+    ];
     let (lh_f, lh_b) = (p.front[2].length, p.back[2].length);
-    let m = |i: usize, name: &str, link: &str, offset: [f64; 3]| marker(name, link, offset, 2.0 * sig[i]);
+    let m = |i: usize, name: &str, link: &str, offset: [f64; 3]| {
+        marker(name, link, offset, 2.0 * sig[i])
+    };
     let markers = vec![
         m(0, "nose", "neck", [-ln - 0.055, 0.0, -0.055]),
         m(1, "r_eye", "neck", [-ln, 0.045, 0.0]),

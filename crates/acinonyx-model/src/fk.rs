@@ -52,7 +52,10 @@ fn add3<T: Real>(a: [T; 3], b: [T; 3]) -> [T; 3] {
 
 /// Rz(ψ)·Ry(θ)·Rx(φ), active (body → world) for absolute Euler angles.
 pub fn euler_zyx<T: Real>(phi: T, theta: T, psi: T) -> Mat3<T> {
-    matmul(&matmul(&rot(Axis::Z, psi), &rot(Axis::Y, theta)), &rot(Axis::X, phi))
+    matmul(
+        &matmul(&rot(Axis::Z, psi), &rot(Axis::Y, theta)),
+        &rot(Axis::X, phi),
+    )
 }
 
 /// Link frames of one pose: world-from-link rotation, origin, and (for the Euler convention) the absolute
@@ -84,7 +87,11 @@ impl Skeleton {
         assert_eq!(q.len(), self.n_coords(), "coordinate vector length");
         let n = self.links.len();
         let z = c::<T>(0.0);
-        let mut f = Frames { rotation: Vec::with_capacity(n), origin: Vec::with_capacity(n), euler: Vec::with_capacity(n) };
+        let mut f = Frames {
+            rotation: Vec::with_capacity(n),
+            origin: Vec::with_capacity(n),
+            euler: Vec::with_capacity(n),
+        };
         for link in &self.links {
             let (rotation, euler) = match &link.joint {
                 Joint::Relative(rots) => {
@@ -97,7 +104,12 @@ impl Skeleton {
                     }
                     (r, [z; 3])
                 }
-                Joint::Euler { kind, phi, theta, psi } => {
+                Joint::Euler {
+                    kind,
+                    phi,
+                    theta,
+                    psi,
+                } => {
                     let parent = link.parent.map(|p| (f.euler[p], f.rotation[p]));
                     let e = euler_angles(*kind, parent, q, *phi, *theta, *psi);
                     (euler_zyx(e[0], e[1], e[2]), e)
@@ -106,7 +118,10 @@ impl Skeleton {
             let origin = match link.parent {
                 None => {
                     let p = link.position.expect("validated root position");
-                    add3([get(q, p[0]), get(q, p[1]), get(q, p[2])], [c(link.origin[0]), c(link.origin[1]), c(link.origin[2])])
+                    add3(
+                        [get(q, p[0]), get(q, p[1]), get(q, p[2])],
+                        [c(link.origin[0]), c(link.origin[1]), c(link.origin[2])],
+                    )
                 }
                 Some(p) => add3(f.origin[p], matvec_f(&f.rotation[p], &link.origin)),
             };
@@ -127,11 +142,17 @@ impl Skeleton {
     /// the absolute (φ, θ, ψ) of every link in link order (the monocular paper's 54-vector `q`).
     /// Unlike the reduced coordinates this representation is unambiguous near θ = ±π/2.
     pub fn frames_from_absolute(&self, q_abs: &[f64]) -> Option<Frames<f64>> {
-        if q_abs.len() != 3 + 3 * self.links.len() || self.spec.convention != crate::spec::Convention::EulerDifference {
+        if q_abs.len() != 3 + 3 * self.links.len()
+            || self.spec.convention != crate::spec::Convention::EulerDifference
+        {
             return None;
         }
         let n = self.links.len();
-        let mut f = Frames { rotation: Vec::with_capacity(n), origin: Vec::with_capacity(n), euler: Vec::with_capacity(n) };
+        let mut f = Frames {
+            rotation: Vec::with_capacity(n),
+            origin: Vec::with_capacity(n),
+            euler: Vec::with_capacity(n),
+        };
         for (i, link) in self.links.iter().enumerate() {
             let e = [q_abs[3 + 3 * i], q_abs[4 + 3 * i], q_abs[5 + 3 * i]];
             let origin = match link.parent {
@@ -147,7 +168,10 @@ impl Skeleton {
 
     /// Marker positions from precomputed frames.
     pub fn markers_from_frames<T: Real>(&self, f: &Frames<T>) -> Vec<[T; 3]> {
-        self.markers.iter().map(|m| add3(f.origin[m.link], matvec_f(&f.rotation[m.link], &m.offset))).collect()
+        self.markers
+            .iter()
+            .map(|m| add3(f.origin[m.link], matvec_f(&f.rotation[m.link], &m.offset)))
+            .collect()
     }
 
     /// Mass-weighted centre of mass; None if a link has no mass.
@@ -183,10 +207,14 @@ impl Skeleton {
     /// constraints must have σ = 0).
     pub fn model_map(&self) -> Result<(Vec<Vec<f64>>, Vec<f64>), crate::spec::SkeletonError> {
         let p = self.n_coords();
-        let abs = self.spec.convention == crate::spec::Convention::EulerDifference && self.spec.links.iter().any(|l| l.angle_sigma.is_some());
+        let abs = self.spec.convention == crate::spec::Convention::EulerDifference
+            && self.spec.links.iter().any(|l| l.angle_sigma.is_some());
         if !abs {
             let sig = self.sigmas();
-            let rows = (0..p).filter(|&i| sig[i] > 0.0).map(|i| (0..p).map(|j| if i == j { 1.0 } else { 0.0 }).collect()).collect();
+            let rows = (0..p)
+                .filter(|&i| sig[i] > 0.0)
+                .map(|i| (0..p).map(|j| if i == j { 1.0 } else { 0.0 }).collect())
+                .collect();
             return Ok((rows, sig.into_iter().filter(|&s| s > 0.0).collect()));
         }
         let mut rows = vec![];
@@ -210,7 +238,12 @@ impl Skeleton {
                     a[j] += h;
                     b[j] -= h;
                     let (ea, eb) = (self.absolute_euler(&a), self.absolute_euler(&b));
-                    [0, 1, 2].map(|k| ea.iter().zip(&eb).map(|(x, y)| (x[k] - y[k]) / (2.0 * h)).collect())
+                    [0, 1, 2].map(|k| {
+                        ea.iter()
+                            .zip(&eb)
+                            .map(|(x, y)| (x[k] - y[k]) / (2.0 * h))
+                            .collect()
+                    })
                 })
                 .collect()
         };
@@ -228,7 +261,9 @@ impl Skeleton {
                     continue;
                 }
                 let row: Vec<f64> = (0..p).map(|j| j0[j][k][l].round()).collect();
-                let linear = (0..p).all(|j| (j0[j][k][l] - row[j]).abs() < 1e-6 && (j1[j][k][l] - row[j]).abs() < 1e-6);
+                let linear = (0..p).all(|j| {
+                    (j0[j][k][l] - row[j]).abs() < 1e-6 && (j1[j][k][l] - row[j]).abs() < 1e-6
+                });
                 if !linear {
                     return Err(crate::spec::SkeletonError::Invalid {
                         context: self.name().to_string(),
@@ -267,14 +302,19 @@ impl Skeleton {
             let qd: Vec<DualSVec64<B>> = (0..p)
                 .map(|i| {
                     let d = DualSVec64::<B>::from_re(q[i]);
-                    if (block..block + B).contains(&i) { d.derivative(i - block) } else { d }
+                    if (block..block + B).contains(&i) {
+                        d.derivative(i - block)
+                    } else {
+                        d
+                    }
                 })
                 .collect();
             for (l, m) in self.markers(&qd).iter().enumerate() {
                 for k in 0..3 {
                     pos[l][k] = m[k].re;
                     for j in block..(block + B).min(p) {
-                        jac[(3 * l + k) * p + j] = m[k].eps.0.as_ref().map_or(0.0, |e| e[j - block]);
+                        jac[(3 * l + k) * p + j] =
+                            m[k].eps.0.as_ref().map_or(0.0, |e| e[j - block]);
                     }
                 }
             }
@@ -310,7 +350,14 @@ impl Skeleton {
             let o = match link.parent {
                 None => {
                     let rp = link.position.expect("validated root position");
-                    add3([q[rp[0].index] * rp[0].sign, q[rp[1].index] * rp[1].sign, q[rp[2].index] * rp[2].sign], link.origin)
+                    add3(
+                        [
+                            q[rp[0].index] * rp[0].sign,
+                            q[rp[1].index] * rp[1].sign,
+                            q[rp[2].index] * rp[2].sign,
+                        ],
+                        link.origin,
+                    )
                 }
                 Some(pi) => add3(org[pi], matvec_f(&rot_l[pi], &link.origin)),
             };
@@ -331,7 +378,11 @@ impl Skeleton {
                 let o = org[i];
                 let d = [x[0] - o[0], x[1] - o[1], x[2] - o[2]];
                 for &(c, s, w) in &axes[i] {
-                    let cr = [w[1] * d[2] - w[2] * d[1], w[2] * d[0] - w[0] * d[2], w[0] * d[1] - w[1] * d[0]];
+                    let cr = [
+                        w[1] * d[2] - w[2] * d[1],
+                        w[2] * d[0] - w[0] * d[2],
+                        w[0] * d[1] - w[1] * d[0],
+                    ];
                     for k in 0..3 {
                         jac[(3 * l + k) * p + c] += s * cr[k];
                     }
@@ -342,7 +393,9 @@ impl Skeleton {
     }
 
     fn jac_fixed<const N: usize>(&self, q: &[f64], pos: &mut [[f64; 3]], jac: &mut [f64]) {
-        let qd: Vec<DualSVec64<N>> = (0..N).map(|i| DualSVec64::<N>::from_re(q[i]).derivative(i)).collect();
+        let qd: Vec<DualSVec64<N>> = (0..N)
+            .map(|i| DualSVec64::<N>::from_re(q[i]).derivative(i))
+            .collect();
         for (l, m) in self.markers(&qd).iter().enumerate() {
             for k in 0..3 {
                 pos[l][k] = m[k].re;
@@ -369,7 +422,11 @@ fn euler_angles<T: Real>(
     match (kind, parent) {
         (EulerJointKind::Root, _) | (_, None) => {
             let z = c::<T>(0.0);
-            [val(phi).unwrap_or(z), val(theta).unwrap_or(z), val(psi).unwrap_or(z)]
+            [
+                val(phi).unwrap_or(z),
+                val(theta).unwrap_or(z),
+                val(psi).unwrap_or(z),
+            ]
         }
         (EulerJointKind::Free, Some((pe, _))) => [
             val(phi).map_or(pe[0], |v| pe[0] + v),
@@ -387,7 +444,13 @@ fn euler_angles<T: Real>(
             // No exact solution when |v_z| > |cos θ|: saturate rather than produce NaN.
             let s = v[2] / cth;
             let lim = 1.0 - 1e-12;
-            let s = if s.re() > lim { c::<T>(lim) } else if s.re() < -lim { c::<T>(-lim) } else { s };
+            let s = if s.re() > lim {
+                c::<T>(lim)
+            } else if s.re() < -lim {
+                c::<T>(-lim)
+            } else {
+                s
+            };
             let ph1 = s.asin();
             let pi = c::<T>(std::f64::consts::PI);
             let candidates = [ph1, pi - ph1].map(|ph| {
@@ -399,8 +462,12 @@ fn euler_angles<T: Real>(
             let miss = |e: &[T; 3]| {
                 let rc = euler_zyx(e[0], e[1], e[2]);
                 // (R_pᵀ R_c)[0][2] and [0][0]: column 2 / 0 of R_c dotted with the parent's x axis.
-                let m02 = pr[0][0].re() * rc[0][2].re() + pr[1][0].re() * rc[1][2].re() + pr[2][0].re() * rc[2][2].re();
-                let m00 = pr[0][0].re() * rc[0][0].re() + pr[1][0].re() * rc[1][0].re() + pr[2][0].re() * rc[2][0].re();
+                let m02 = pr[0][0].re() * rc[0][2].re()
+                    + pr[1][0].re() * rc[1][2].re()
+                    + pr[2][0].re() * rc[2][2].re();
+                let m00 = pr[0][0].re() * rc[0][0].re()
+                    + pr[1][0].re() * rc[1][0].re()
+                    + pr[2][0].re() * rc[2][0].re();
                 let d = m02.atan2(m00) - dtheta;
                 d.sin().atan2(d.cos()).abs()
             };

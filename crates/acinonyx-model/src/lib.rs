@@ -10,6 +10,8 @@ pub mod builtin;
 pub mod fk;
 pub mod spec;
 
-pub use builtin::{acinoset, builtin, cheetah24, cheetah_params, CheetahParams, BUILTIN_NAMES, CHEETAH24_COORDS};
+pub use builtin::{
+    acinoset, builtin, cheetah24, cheetah_params, CheetahParams, BUILTIN_NAMES, CHEETAH24_COORDS,
+};
 pub use fk::{Frames, Real};
 pub use spec::{Skeleton, SkeletonError, SkeletonSpec};

@@ -296,17 +296,32 @@ impl Skeleton {
         for (i, c) in spec.coordinates.iter().enumerate() {
             let f = format!("coordinates[{i}]");
             if c.name.is_empty() || c.name.starts_with('-') {
-                return Err(invalid(ctx, f, "a coordinate needs a name not starting with '-'"));
+                return Err(invalid(
+                    ctx,
+                    f,
+                    "a coordinate needs a name not starting with '-'",
+                ));
             }
             if coord_index.insert(c.name.clone(), i).is_some() {
-                return Err(invalid(ctx, f, format!("duplicate coordinate name '{}'", c.name)));
+                return Err(invalid(
+                    ctx,
+                    f,
+                    format!("duplicate coordinate name '{}'", c.name),
+                ));
             }
             if !(c.sigma.is_finite() && c.sigma >= 0.0) {
                 return Err(invalid(ctx, f + ".sigma", "expected a finite number ≥ 0"));
             }
-            let (lo, hi) = (c.lower.unwrap_or(f64::NEG_INFINITY), c.upper.unwrap_or(f64::INFINITY));
+            let (lo, hi) = (
+                c.lower.unwrap_or(f64::NEG_INFINITY),
+                c.upper.unwrap_or(f64::INFINITY),
+            );
             if lo.is_nan() || hi.is_nan() || lo > hi {
-                return Err(invalid(ctx, f, format!("bounds [{lo}, {hi}] are not an interval")));
+                return Err(invalid(
+                    ctx,
+                    f,
+                    format!("bounds [{lo}, {hi}] are not an interval"),
+                ));
             }
         }
         let mut used = vec![0usize; spec.coordinates.len()];
@@ -334,7 +349,13 @@ impl Skeleton {
             finite3(ctx, &format!("{f}.com"), &l.com)?;
             let parent = match &l.parent {
                 None if i == 0 => None,
-                None => return Err(invalid(ctx, f + ".parent", "only the first link (the root) may have no parent")),
+                None => {
+                    return Err(invalid(
+                        ctx,
+                        f + ".parent",
+                        "only the first link (the root) may have no parent",
+                    ))
+                }
                 Some(p) => match link_index.get(p) {
                     Some(&pi) if pi < i => Some(pi),
                     _ => {
@@ -352,32 +373,70 @@ impl Skeleton {
                     resolve(&format!("{f}.position[1]"), &p[1])?,
                     resolve(&format!("{f}.position[2]"), &p[2])?,
                 ]),
-                (None, None) => return Err(invalid(ctx, f + ".position", "the root link needs three position coordinates")),
-                (Some(_), Some(_)) => return Err(invalid(ctx, f + ".position", "only the root link has a position")),
+                (None, None) => {
+                    return Err(invalid(
+                        ctx,
+                        f + ".position",
+                        "the root link needs three position coordinates",
+                    ))
+                }
+                (Some(_), Some(_)) => {
+                    return Err(invalid(
+                        ctx,
+                        f + ".position",
+                        "only the root link has a position",
+                    ))
+                }
                 (None, Some(_)) => None,
             };
             let joint = match spec.convention {
                 Convention::Relative => {
                     if l.joint.is_some() {
-                        return Err(invalid(ctx, f + ".joint", "`joint` belongs to the euler-difference convention; use `rotations`"));
+                        return Err(invalid(
+                            ctx,
+                            f + ".joint",
+                            "`joint` belongs to the euler-difference convention; use `rotations`",
+                        ));
                     }
                     let mut rots = Vec::new();
                     for (k, r) in l.rotations.iter().enumerate() {
-                        rots.push((r.axis, resolve(&format!("{f}.rotations[{k}].coordinate"), &r.coordinate)?));
+                        rots.push((
+                            r.axis,
+                            resolve(&format!("{f}.rotations[{k}].coordinate"), &r.coordinate)?,
+                        ));
                     }
                     Joint::Relative(rots)
                 }
                 Convention::EulerDifference => {
                     if !l.rotations.is_empty() {
-                        return Err(invalid(ctx, f + ".rotations", "`rotations` belongs to the relative convention; use `joint`"));
+                        return Err(invalid(
+                            ctx,
+                            f + ".rotations",
+                            "`rotations` belongs to the relative convention; use `joint`",
+                        ));
                     }
-                    let j = l.joint.as_ref().ok_or_else(|| invalid(ctx, format!("{f}.joint"), "missing joint"))?;
-                    let need = |name: &str, o: &Option<String>, required: bool, allowed: bool| -> Result<(), SkeletonError> {
+                    let j = l
+                        .joint
+                        .as_ref()
+                        .ok_or_else(|| invalid(ctx, format!("{f}.joint"), "missing joint"))?;
+                    let need = |name: &str,
+                                o: &Option<String>,
+                                required: bool,
+                                allowed: bool|
+                     -> Result<(), SkeletonError> {
                         if o.is_some() && !allowed {
-                            return Err(invalid(ctx, format!("{f}.joint.{name}"), format!("not allowed for a {:?} joint", j.kind)));
+                            return Err(invalid(
+                                ctx,
+                                format!("{f}.joint.{name}"),
+                                format!("not allowed for a {:?} joint", j.kind),
+                            ));
                         }
                         if o.is_none() && required {
-                            return Err(invalid(ctx, format!("{f}.joint.{name}"), format!("required for a {:?} joint", j.kind)));
+                            return Err(invalid(
+                                ctx,
+                                format!("{f}.joint.{name}"),
+                                format!("required for a {:?} joint", j.kind),
+                            ));
                         }
                         Ok(())
                     };
@@ -387,8 +446,20 @@ impl Skeleton {
                             need("theta", &j.theta, true, true)?;
                             need("psi", &j.psi, true, true)?;
                         }
-                        (EulerJointKind::Root, Some(_)) => return Err(invalid(ctx, f + ".joint.kind", "only the root link has a root joint")),
-                        (_, None) => return Err(invalid(ctx, f + ".joint.kind", "the root link needs a root joint")),
+                        (EulerJointKind::Root, Some(_)) => {
+                            return Err(invalid(
+                                ctx,
+                                f + ".joint.kind",
+                                "only the root link has a root joint",
+                            ))
+                        }
+                        (_, None) => {
+                            return Err(invalid(
+                                ctx,
+                                f + ".joint.kind",
+                                "the root link needs a root joint",
+                            ))
+                        }
                         (EulerJointKind::Free, _) => {}
                         (EulerJointKind::RevoluteY, _) => {
                             need("phi", &j.phi, false, false)?;
@@ -401,10 +472,19 @@ impl Skeleton {
                             need("psi", &j.psi, true, true)?;
                         }
                     }
-                    let mut r = |name: &str, o: &Option<String>| -> Result<Option<CoordRef>, SkeletonError> {
-                        o.as_ref().map(|s| resolve(&format!("{f}.joint.{name}"), s)).transpose()
+                    let mut r = |name: &str,
+                                 o: &Option<String>|
+                     -> Result<Option<CoordRef>, SkeletonError> {
+                        o.as_ref()
+                            .map(|s| resolve(&format!("{f}.joint.{name}"), s))
+                            .transpose()
                     };
-                    Joint::Euler { kind: j.kind, phi: r("phi", &j.phi)?, theta: r("theta", &j.theta)?, psi: r("psi", &j.psi)? }
+                    Joint::Euler {
+                        kind: j.kind,
+                        phi: r("phi", &j.phi)?,
+                        theta: r("theta", &j.theta)?,
+                        psi: r("psi", &j.psi)?,
+                    }
                 }
             };
             if let Some(m) = l.mass {
@@ -412,47 +492,106 @@ impl Skeleton {
                     return Err(invalid(ctx, f + ".mass", "expected a finite mass ≥ 0 (kg)"));
                 }
             }
-            links.push(Link { name: l.name.clone(), parent, origin: l.origin, position, joint, mass: l.mass, com: l.com });
+            links.push(Link {
+                name: l.name.clone(),
+                parent,
+                origin: l.origin,
+                position,
+                joint,
+                mass: l.mass,
+                com: l.com,
+            });
         }
         if links.is_empty() {
             return Err(invalid(ctx, "links", "a skeleton needs at least one link"));
         }
         if let Some(i) = used.iter().position(|&u| u == 0) {
-            return Err(invalid(ctx, format!("coordinates[{i}]"), format!("coordinate '{}' is not used by any link", spec.coordinates[i].name)));
+            return Err(invalid(
+                ctx,
+                format!("coordinates[{i}]"),
+                format!(
+                    "coordinate '{}' is not used by any link",
+                    spec.coordinates[i].name
+                ),
+            ));
         }
         if let Some(i) = used.iter().position(|&u| u > 1) {
-            return Err(invalid(ctx, format!("coordinates[{i}]"), format!("coordinate '{}' is used by more than one joint", spec.coordinates[i].name)));
+            return Err(invalid(
+                ctx,
+                format!("coordinates[{i}]"),
+                format!(
+                    "coordinate '{}' is used by more than one joint",
+                    spec.coordinates[i].name
+                ),
+            ));
         }
         let mut markers = Vec::with_capacity(spec.markers.len());
         let mut marker_names = BTreeMap::new();
         for (i, m) in spec.markers.iter().enumerate() {
             let f = format!("markers[{i}]");
             if marker_names.insert(m.name.clone(), i).is_some() {
-                return Err(invalid(ctx, f, format!("duplicate marker name '{}'", m.name)));
+                return Err(invalid(
+                    ctx,
+                    f,
+                    format!("duplicate marker name '{}'", m.name),
+                ));
             }
-            let link = *link_index
-                .get(&m.link)
-                .ok_or_else(|| invalid(ctx, format!("{f}.link"), format!("unknown link '{}'", m.link)))?;
+            let link = *link_index.get(&m.link).ok_or_else(|| {
+                invalid(
+                    ctx,
+                    format!("{f}.link"),
+                    format!("unknown link '{}'", m.link),
+                )
+            })?;
             finite3(ctx, &format!("{f}.offset"), &m.offset)?;
             if !(m.sigma_px.is_finite() && m.sigma_px > 0.0) {
-                return Err(invalid(ctx, f + ".sigma_px", "expected a finite σ > 0 (pixels)"));
+                return Err(invalid(
+                    ctx,
+                    f + ".sigma_px",
+                    "expected a finite σ > 0 (pixels)",
+                ));
             }
-            markers.push(Marker { name: m.name.clone(), link, offset: m.offset, sigma_px: m.sigma_px });
+            markers.push(Marker {
+                name: m.name.clone(),
+                link,
+                offset: m.offset,
+                sigma_px: m.sigma_px,
+            });
         }
         if markers.is_empty() {
-            return Err(invalid(ctx, "markers", "a skeleton needs at least one marker"));
+            return Err(invalid(
+                ctx,
+                "markers",
+                "a skeleton needs at least one marker",
+            ));
         }
-        Ok(Skeleton { spec, links, markers })
+        Ok(Skeleton {
+            spec,
+            links,
+            markers,
+        })
     }
 
     /// Read a skeleton file: `.json` as JSON, anything else as TOML.
     pub fn from_file(path: &Path) -> Result<Self, SkeletonError> {
         let p = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| SkeletonError::Io { path: p.clone(), source })?;
-        let spec: SkeletonSpec = if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")) {
-            serde_json::from_str(&text).map_err(|e| SkeletonError::Parse { path: p.clone(), message: e.to_string() })?
+        let text = std::fs::read_to_string(path).map_err(|source| SkeletonError::Io {
+            path: p.clone(),
+            source,
+        })?;
+        let spec: SkeletonSpec = if path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("json"))
+        {
+            serde_json::from_str(&text).map_err(|e| SkeletonError::Parse {
+                path: p.clone(),
+                message: e.to_string(),
+            })?
         } else {
-            toml::from_str(&text).map_err(|e| SkeletonError::Parse { path: p.clone(), message: e.to_string() })?
+            toml::from_str(&text).map_err(|e| SkeletonError::Parse {
+                path: p.clone(),
+                message: e.to_string(),
+            })?
         };
         Self::from_spec(spec, &p)
     }
@@ -476,7 +615,11 @@ impl Skeleton {
     }
     /// Coordinate names in order.
     pub fn coord_names(&self) -> Vec<&str> {
-        self.spec.coordinates.iter().map(|c| c.name.as_str()).collect()
+        self.spec
+            .coordinates
+            .iter()
+            .map(|c| c.name.as_str())
+            .collect()
     }
     /// Marker names in order.
     pub fn marker_names(&self) -> Vec<&str> {
@@ -492,8 +635,18 @@ impl Skeleton {
     }
     /// Lower and upper bounds of every coordinate (±∞ where free).
     pub fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
-        let lo = self.spec.coordinates.iter().map(|c| c.lower.unwrap_or(f64::NEG_INFINITY)).collect();
-        let hi = self.spec.coordinates.iter().map(|c| c.upper.unwrap_or(f64::INFINITY)).collect();
+        let lo = self
+            .spec
+            .coordinates
+            .iter()
+            .map(|c| c.lower.unwrap_or(f64::NEG_INFINITY))
+            .collect();
+        let hi = self
+            .spec
+            .coordinates
+            .iter()
+            .map(|c| c.upper.unwrap_or(f64::INFINITY))
+            .collect();
         (lo, hi)
     }
     /// Model σ of every coordinate.
@@ -506,6 +659,8 @@ impl Skeleton {
     }
     /// Coordinates giving the root position.
     pub fn root_position(&self) -> [CoordRef; 3] {
-        self.links[0].position.expect("validated: root has a position")
+        self.links[0]
+            .position
+            .expect("validated: root has a position")
     }
 }

@@ -33,7 +33,12 @@ pub trait CostFunction: Send + Sync {
     fn num_residuals(&self) -> usize;
     /// Evaluate residuals, and if `jacobians` is given, `jacobians[b]` = ∂r/∂(block b), row-major
     /// (`num_residuals × block size`). Return false if the point is outside the function's domain.
-    fn evaluate(&self, params: &[&[f64]], residuals: &mut [f64], jacobians: Option<&mut [Vec<f64>]>) -> bool;
+    fn evaluate(
+        &self,
+        params: &[&[f64]],
+        residuals: &mut [f64],
+        jacobians: Option<&mut [Vec<f64>]>,
+    ) -> bool;
     /// The cost to report for this block instead of `Σ ρ(r²)`, when the least-squares form is a surrogate
     /// (e.g. the max-mixture form of a Gaussian-mixture negative log-likelihood). None: use `Σ ρ(r²)`.
     fn reported_cost(&self, _params: &[&[f64]]) -> Option<f64> {
@@ -74,7 +79,11 @@ pub struct RedescendingLoss {
 
 impl Default for RedescendingLoss {
     fn default() -> Self {
-        RedescendingLoss { a: 3.0, b: 10.0, c: 20.0 }
+        RedescendingLoss {
+            a: 3.0,
+            b: 10.0,
+            c: 20.0,
+        }
     }
 }
 
@@ -101,7 +110,11 @@ impl RedescendingLoss {
         let plateau = a * b - a * a / 2.0 + 0.5 * a * (c - b);
         let rho = (1.0 - sa) * quad + (sa - sb) * lin + (sb - sc) * taper + sc * plateau;
         let d_taper = a * u; // d/de of ½a(c−b)(1 − u²) with du/de = −1/(c−b)
-        let d = -dsa * quad + (1.0 - sa) * e + (dsa - dsb) * lin + (sa - sb) * a + (dsb - dsc) * taper
+        let d = -dsa * quad
+            + (1.0 - sa) * e
+            + (dsa - dsb) * lin
+            + (sa - sb) * a
+            + (dsb - dsc) * taper
             + (sb - sc) * d_taper
             + dsc * plateau;
         (rho, d)
@@ -119,7 +132,11 @@ impl LossFunction for RedescendingLoss {
         // ρ(s) = ρ_e(√s): ρ′(s) = ρ_e′(e)/(2e). Near 0 the cusp makes this unbounded; the gradient uses
         // ρ_e′(e)·sign(r) (bounded), the curvature weight uses the value at e = 0.5 for smaller e.
         let d_rho = if e > 1e-12 { de / (2.0 * e) } else { 0.0 };
-        let weight = if e >= 0.5 { d_rho.max(0.0) } else { (self.rho_e(0.5).1 / 1.0).max(0.0) };
+        let weight = if e >= 0.5 {
+            d_rho.max(0.0)
+        } else {
+            (self.rho_e(0.5).1 / 1.0).max(0.0)
+        };
         LossValue { rho, d_rho, weight }
     }
 }
@@ -135,7 +152,11 @@ impl LossFunction for CauchyLoss {
     fn evaluate(&self, s: f64) -> LossValue {
         let k2 = self.scale * self.scale;
         let d = 1.0 / (1.0 + s / k2);
-        LossValue { rho: k2 * (1.0 + s / k2).ln(), d_rho: d, weight: d }
+        LossValue {
+            rho: k2 * (1.0 + s / k2).ln(),
+            d_rho: d,
+            weight: d,
+        }
     }
 }
 
@@ -264,7 +285,15 @@ pub struct Summary {
 impl Problem {
     /// An empty problem.
     pub fn new() -> Self {
-        Problem { x: vec![], lower: vec![], upper: vec![], blocks: vec![], residuals: vec![], terms: vec![], threads: default_threads() }
+        Problem {
+            x: vec![],
+            lower: vec![],
+            upper: vec![],
+            blocks: vec![],
+            residuals: vec![],
+            terms: vec![],
+            threads: default_threads(),
+        }
     }
 
     /// Number of threads that evaluate residual blocks (default: available cores, at most 8). Results do
@@ -277,9 +306,14 @@ impl Problem {
     pub fn add_parameter_block(&mut self, init: &[f64]) -> usize {
         let offset = self.x.len();
         self.x.extend_from_slice(init);
-        self.lower.extend(std::iter::repeat_n(f64::NEG_INFINITY, init.len()));
-        self.upper.extend(std::iter::repeat_n(f64::INFINITY, init.len()));
-        self.blocks.push(ParameterBlock { offset, size: init.len() });
+        self.lower
+            .extend(std::iter::repeat_n(f64::NEG_INFINITY, init.len()));
+        self.upper
+            .extend(std::iter::repeat_n(f64::INFINITY, init.len()));
+        self.blocks.push(ParameterBlock {
+            offset,
+            size: init.len(),
+        });
         self.blocks.len() - 1
     }
 
@@ -309,7 +343,12 @@ impl Problem {
                 self.terms.len() - 1
             }
         };
-        self.residuals.push(ResidualBlock { cost, loss, blocks: blocks.to_vec(), term });
+        self.residuals.push(ResidualBlock {
+            cost,
+            loss,
+            blocks: blocks.to_vec(),
+            term,
+        });
     }
 
     /// Current values of a parameter block.
@@ -324,7 +363,10 @@ impl Problem {
     }
 
     fn params_of<'a>(&self, x: &'a [f64], rb: &ResidualBlock) -> Vec<&'a [f64]> {
-        rb.blocks.iter().map(|&b| &x[self.blocks[b].offset..self.blocks[b].offset + self.blocks[b].size]).collect()
+        rb.blocks
+            .iter()
+            .map(|&b| &x[self.blocks[b].offset..self.blocks[b].offset + self.blocks[b].size])
+            .collect()
     }
 
     /// Objective and per-term reported costs at `x`; None outside the domain.
@@ -340,7 +382,8 @@ impl Problem {
                 Some(l) => r.iter().map(|v| l.evaluate(v * v).rho).sum(),
                 None => r.iter().map(|v| v * v).sum(),
             };
-            c.is_finite().then(|| (c, rb.cost.reported_cost(&p).unwrap_or(c)))
+            c.is_finite()
+                .then(|| (c, rb.cost.reported_cost(&p).unwrap_or(c)))
         });
         let mut total = 0.0;
         let mut terms = vec![0.0; self.terms.len()];
@@ -376,7 +419,10 @@ impl Problem {
         col_ptr.push(0usize);
         for j in 0..nb {
             let bj = &self.blocks[j];
-            let mut per_row_block: Vec<(usize, Vec<usize>)> = pairs[j].iter().map(|&i| (i, Vec::with_capacity(bj.size))).collect();
+            let mut per_row_block: Vec<(usize, Vec<usize>)> = pairs[j]
+                .iter()
+                .map(|&i| (i, Vec::with_capacity(bj.size)))
+                .collect();
             for cc in 0..bj.size {
                 for (i, starts) in per_row_block.iter_mut() {
                     let bi = &self.blocks[*i];
@@ -388,7 +434,11 @@ impl Problem {
             }
             start[j] = per_row_block;
         }
-        Pattern { col_ptr, row_idx, start }
+        Pattern {
+            col_ptr,
+            row_idx,
+            start,
+        }
     }
 
     /// Minimise the objective from the current parameters.
@@ -397,7 +447,11 @@ impl Problem {
     }
 
     /// As [`Problem::solve`], calling `callback` after every iteration (e.g. for a progress bar).
-    pub fn solve_with_callback(&mut self, opts: &SolverOptions, mut callback: impl FnMut(&IterationInfo)) -> Summary {
+    pub fn solve_with_callback(
+        &mut self,
+        opts: &SolverOptions,
+        mut callback: impl FnMut(&IterationInfo),
+    ) -> Summary {
         let t0 = Instant::now();
         let n = self.x.len();
         let num_residuals = self.residuals.iter().map(|r| r.cost.num_residuals()).sum();
@@ -421,11 +475,22 @@ impl Problem {
             return summary;
         };
         summary.initial_cost = cost;
-        let symbolic = SymbolicSparseColMat::<usize>::new_checked(n, n, pat.col_ptr.clone(), None, pat.row_idx.clone());
+        let symbolic = SymbolicSparseColMat::<usize>::new_checked(
+            n,
+            n,
+            pat.col_ptr.clone(),
+            None,
+            pat.row_idx.clone(),
+        );
         // Frames are ordered in time, so the natural order of the block-banded matrix has no fill-in
         // beyond the band: no reordering.
-        let sym_llt = factorize_symbolic_cholesky(symbolic.as_ref(), Side::Lower, SymmetricOrdering::Amd, Default::default())
-            .expect("symbolic Cholesky of a valid pattern");
+        let sym_llt = factorize_symbolic_cholesky(
+            symbolic.as_ref(),
+            Side::Lower,
+            SymmetricOrdering::Amd,
+            Default::default(),
+        )
+        .expect("symbolic Cholesky of a valid pattern");
         let mut l_values = vec![0.0; sym_llt.len_val()];
         let mut scratch = MemBuffer::new(StackReq::any_of(&[
             sym_llt.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
@@ -450,13 +515,17 @@ impl Problem {
                 need_linearise = false;
                 // Active set: at a bound with the gradient pushing outwards.
                 for k in 0..n {
-                    active[k] = (self.x[k] <= self.lower[k] && g[k] > 0.0) || (self.x[k] >= self.upper[k] && g[k] < 0.0);
+                    active[k] = (self.x[k] <= self.lower[k] && g[k] > 0.0)
+                        || (self.x[k] >= self.upper[k] && g[k] < 0.0);
                 }
                 if g.iter().any(|v| !v.is_finite()) {
                     termination = Termination::NumericalFailure;
                     break;
                 }
-                let pg = (0..n).filter(|&k| !active[k]).map(|k| g[k].abs()).fold(0.0, f64::max);
+                let pg = (0..n)
+                    .filter(|&k| !active[k])
+                    .map(|k| g[k].abs())
+                    .fold(0.0, f64::max);
                 if pg < opts.gradient_tolerance {
                     termination = Termination::GradientTolerance;
                     break;
@@ -492,7 +561,12 @@ impl Problem {
             ) {
                 Ok(llt) => {
                     let mut d = rhs.clone();
-                    llt.solve_in_place_with_conj(Conj::No, MatMut::from_column_major_slice_mut(&mut d, n, 1), Par::Seq, MemStack::new(&mut scratch));
+                    llt.solve_in_place_with_conj(
+                        Conj::No,
+                        MatMut::from_column_major_slice_mut(&mut d, n, 1),
+                        Par::Seq,
+                        MemStack::new(&mut scratch),
+                    );
                     Some(d)
                 }
                 Err(_) => None,
@@ -500,13 +574,21 @@ impl Problem {
             let active_bounds = active.iter().filter(|&&a| a).count();
             let Some(delta) = step.filter(|d| d.iter().all(|v| v.is_finite())) else {
                 lambda *= 10.0;
-                let info = IterationInfo { iteration: it, cost, damping: lambda, accepted: false, active_bounds };
+                let info = IterationInfo {
+                    iteration: it,
+                    cost,
+                    damping: lambda,
+                    accepted: false,
+                    active_bounds,
+                };
                 callback(&info);
                 summary.log.push(info);
                 continue;
             };
             // Projected trial point.
-            let trial: Vec<f64> = (0..n).map(|k| (self.x[k] + delta[k]).clamp(self.lower[k], self.upper[k])).collect();
+            let trial: Vec<f64> = (0..n)
+                .map(|k| (self.x[k] + delta[k]).clamp(self.lower[k], self.upper[k]))
+                .collect();
             let step: Vec<f64> = (0..n).map(|k| trial[k] - self.x[k]).collect();
             let step_norm = step.iter().map(|v| v * v).sum::<f64>().sqrt();
             let x_norm = self.x.iter().map(|v| v * v).sum::<f64>().sqrt();
@@ -523,7 +605,8 @@ impl Problem {
                     need_linearise = true;
                     summary.accepted_steps += 1;
                     // Nielsen's update: shrink smoothly with the gain ratio, reset the growth factor.
-                    lambda = (lambda * (1.0f64 / 3.0).max(1.0 - (2.0 * ratio - 1.0).powi(3))).max(1e-12);
+                    lambda =
+                        (lambda * (1.0f64 / 3.0).max(1.0 - (2.0 * ratio - 1.0).powi(3))).max(1e-12);
                     nu = 2.0;
                     if rel < opts.function_tolerance {
                         termination = Termination::FunctionTolerance;
@@ -536,7 +619,13 @@ impl Problem {
                     false
                 }
             };
-            let info = IterationInfo { iteration: it, cost, damping: lambda, accepted, active_bounds };
+            let info = IterationInfo {
+                iteration: it,
+                cost,
+                damping: lambda,
+                accepted,
+                active_bounds,
+            };
             callback(&info);
             summary.log.push(info);
             if accepted && termination == Termination::FunctionTolerance {
@@ -551,7 +640,9 @@ impl Problem {
                 break;
             }
         }
-        let (final_cost, terms) = self.evaluate_cost(&self.x).expect("accepted points are in the domain");
+        let (final_cost, terms) = self
+            .evaluate_cost(&self.x)
+            .expect("accepted points are in the domain");
         summary.final_cost = final_cost;
         summary.term_costs = self.terms.iter().cloned().zip(terms).collect();
         summary.termination = termination;
@@ -568,8 +659,14 @@ impl Problem {
             let m = rb.cost.num_residuals();
             let p = self.params_of(&self.x, rb);
             let mut r = vec![0.0; m];
-            let mut jac: Vec<Vec<f64>> = rb.blocks.iter().map(|&b| vec![0.0; m * self.blocks[b].size]).collect();
-            rb.cost.evaluate(&p, &mut r, Some(&mut jac)).then_some((r, jac))
+            let mut jac: Vec<Vec<f64>> = rb
+                .blocks
+                .iter()
+                .map(|&b| vec![0.0; m * self.blocks[b].size])
+                .collect();
+            rb.cost
+                .evaluate(&p, &mut r, Some(&mut jac))
+                .then_some((r, jac))
         });
         let mut w = Vec::new();
         let mut wg = Vec::new();
@@ -616,18 +713,36 @@ impl Problem {
                     wj.clear();
                     for i in 0..m {
                         let wi = w[i];
-                        wj.extend(jac[b][i * pb.size..(i + 1) * pb.size].iter().map(|v| v * wi));
+                        wj.extend(
+                            jac[b][i * pb.size..(i + 1) * pb.size]
+                                .iter()
+                                .map(|v| v * wi),
+                        );
                     }
                     let ja_m = MatRef::from_row_major_slice(ja, m, pa.size);
                     let wjb = MatRef::from_row_major_slice(&wj, m, pb.size);
                     prod.resize(pa.size * pb.size, 0.0);
                     let mut pm = MatMut::from_column_major_slice_mut(&mut prod, pa.size, pb.size);
-                    faer::linalg::matmul::matmul(pm.as_mut(), faer::Accum::Replace, ja_m.transpose(), wjb, 1.0, Par::Seq);
-                    let starts = &pat.start[bb].iter().find(|(i, _)| *i == ba).expect("pattern covers every pair").1;
+                    faer::linalg::matmul::matmul(
+                        pm.as_mut(),
+                        faer::Accum::Replace,
+                        ja_m.transpose(),
+                        wjb,
+                        1.0,
+                        Par::Seq,
+                    );
+                    let starts = &pat.start[bb]
+                        .iter()
+                        .find(|(i, _)| *i == ba)
+                        .expect("pattern covers every pair")
+                        .1;
                     for cc in 0..pb.size {
                         let first = if ba == bb { cc } else { 0 };
                         let dst = &mut h[starts[cc]..starts[cc] + pa.size - first];
-                        for (d, v) in dst.iter_mut().zip(&prod[cc * pa.size + first..(cc + 1) * pa.size]) {
+                        for (d, v) in dst
+                            .iter_mut()
+                            .zip(&prod[cc * pa.size + first..(cc + 1) * pa.size])
+                        {
                             *d += v;
                         }
                     }
@@ -648,14 +763,25 @@ fn par_map<T: Send>(n: usize, threads: usize, f: impl Fn(usize) -> T + Sync) -> 
     let f = &f;
     std::thread::scope(|s| {
         let handles: Vec<_> = (0..threads)
-            .map(|t| s.spawn(move || (t * chunk..((t + 1) * chunk).min(n)).map(f).collect::<Vec<T>>()))
+            .map(|t| {
+                s.spawn(move || {
+                    (t * chunk..((t + 1) * chunk).min(n))
+                        .map(f)
+                        .collect::<Vec<T>>()
+                })
+            })
             .collect();
-        handles.into_iter().flat_map(|h| h.join().expect("residual evaluation thread panicked")).collect()
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().expect("residual evaluation thread panicked"))
+            .collect()
     })
 }
 
 fn default_threads() -> usize {
-    std::thread::available_parallelism().map_or(1, |n| n.get()).min(8)
+    std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(8)
 }
 
 struct Pattern {
@@ -689,7 +815,10 @@ pub fn check_jacobians(cost: &dyn CostFunction, params: &[&[f64]], step: f64) ->
     let m = cost.num_residuals();
     let mut r = vec![0.0; m];
     let mut jac: Vec<Vec<f64>> = params.iter().map(|p| vec![0.0; m * p.len()]).collect();
-    assert!(cost.evaluate(params, &mut r, Some(&mut jac)), "point outside the domain");
+    assert!(
+        cost.evaluate(params, &mut r, Some(&mut jac)),
+        "point outside the domain"
+    );
     let mut worst = 0.0f64;
     for (b, p) in params.iter().enumerate() {
         for k in 0..p.len() {
@@ -758,10 +887,25 @@ mod tests {
     #[test]
     fn redescending_loss_matches_reference_table() {
         let l = RedescendingLoss::default();
-        let table = [(0.0, -0.2141), (0.5, -0.1131), (1.0, 0.2601), (2.0, 1.862), (3.0, 4.493), (5.0, 10.713), (10.0, 25.523), (15.0, 36.801), (20.0, 40.5007), (25.0, 40.4749), (50.0, 40.500)];
+        let table = [
+            (0.0, -0.2141),
+            (0.5, -0.1131),
+            (1.0, 0.2601),
+            (2.0, 1.862),
+            (3.0, 4.493),
+            (5.0, 10.713),
+            (10.0, 25.523),
+            (15.0, 36.801),
+            (20.0, 40.5007),
+            (25.0, 40.4749),
+            (50.0, 40.500),
+        ];
         for (e, want) in table {
             let got = l.rho_e(e).0;
-            assert!((got - want).abs() < 6e-4, "ρ({e}) = {got}, reference {want}");
+            assert!(
+                (got - want).abs() < 6e-4,
+                "ρ({e}) = {got}, reference {want}"
+            );
         }
         // Derivative against finite differences, and the loss interface against ρ_e.
         for e in [0.3, 1.0, 2.9, 7.0, 12.0, 19.0, 30.0] {
@@ -782,7 +926,10 @@ mod tests {
         let a = p.add_parameter_block(&[-1.2]);
         let b = p.add_parameter_block(&[1.0]);
         p.add_residual_block("rosen", Box::new(Rosen), None, &[a, b]);
-        let s = p.solve(&SolverOptions { max_iterations: 500, ..Default::default() });
+        let s = p.solve(&SolverOptions {
+            max_iterations: 500,
+            ..Default::default()
+        });
         assert!(s.final_cost < 1e-16, "{s:?}");
         assert!((p.block(a)[0] - 1.0).abs() < 1e-6 && (p.block(b)[0] - 1.0).abs() < 1e-6);
 
@@ -792,7 +939,10 @@ mod tests {
         let b = p.add_parameter_block(&[1.0]);
         p.set_bounds(a, &[f64::NEG_INFINITY], &[0.5]);
         p.add_residual_block("rosen", Box::new(Rosen), None, &[a, b]);
-        let s = p.solve(&SolverOptions { max_iterations: 500, ..Default::default() });
+        let s = p.solve(&SolverOptions {
+            max_iterations: 500,
+            ..Default::default()
+        });
         assert!((p.block(a)[0] - 0.5).abs() < 1e-9, "{s:?}");
         assert!((p.block(b)[0] - 0.25).abs() < 1e-6);
         assert!(s.log.iter().any(|i| i.active_bounds > 0));
@@ -805,10 +955,19 @@ mod tests {
         let mut p = Problem::new();
         let a = p.add_parameter_block(&[1.5]);
         for o in obs {
-            p.add_residual_block("m", Box::new(Target(vec![o])), Some(Arc::new(RedescendingLoss::default())), &[a]);
+            p.add_residual_block(
+                "m",
+                Box::new(Target(vec![o])),
+                Some(Arc::new(RedescendingLoss::default())),
+                &[a],
+            );
         }
         let s = p.solve(&SolverOptions::default());
-        assert!((p.block(a)[0] - 1.0).abs() < 0.05, "{} {s:?}", p.block(a)[0]);
+        assert!(
+            (p.block(a)[0] - 1.0).abs() < 0.05,
+            "{} {s:?}",
+            p.block(a)[0]
+        );
         // Term costs are reported and add up.
         let sum: f64 = s.term_costs.iter().map(|t| t.1).sum();
         assert!((sum - s.final_cost).abs() < 1e-12);
@@ -818,9 +977,16 @@ mod tests {
     fn results_are_bit_identical_across_runs() {
         let run = || {
             let mut p = Problem::new();
-            let blocks: Vec<usize> = (0..20).map(|i| p.add_parameter_block(&[i as f64 * 0.1, 1.0])).collect();
+            let blocks: Vec<usize> = (0..20)
+                .map(|i| p.add_parameter_block(&[i as f64 * 0.1, 1.0]))
+                .collect();
             for w in blocks.windows(2) {
-                p.add_residual_block("rosen", Box::new(Rosen), Some(Arc::new(CauchyLoss { scale: 2.0 })), &[w[0], w[1]]);
+                p.add_residual_block(
+                    "rosen",
+                    Box::new(Rosen),
+                    Some(Arc::new(CauchyLoss { scale: 2.0 })),
+                    &[w[0], w[1]],
+                );
             }
             p.solve(&SolverOptions::default());
             p.parameters().to_vec()

@@ -1,0 +1,283 @@
+//! The `acinonyx` binary end to end: bad input gives a clear error (naming what is wrong) and a non-zero
+//! exit code, never a panic; `demo` runs and prints its error table; `reconstruct` on the demo's trial
+//! folder writes its three result files without any NaN text; the help documents `--cameras`.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+fn acinonyx(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_acinonyx"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn text(o: &Output) -> (String, String) {
+    (
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+/// A fresh scratch folder under Cargo's per-target temporary directory.
+fn scratch(name: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("acinonyx-cli-tests")
+        .join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Runs `acinonyx demo --frames 40` once for all tests; returns its output folder and its stdout.
+fn demo() -> &'static (PathBuf, String) {
+    static DEMO: OnceLock<(PathBuf, String)> = OnceLock::new();
+    DEMO.get_or_init(|| {
+        let out = scratch("demo");
+        let o = acinonyx(&["demo", "--out", out.to_str().unwrap(), "--frames", "40"]);
+        let (stdout, stderr) = text(&o);
+        assert!(o.status.success(), "demo failed: {stderr}");
+        (out, stdout)
+    })
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        let dst = to.join(e.file_name());
+        if e.file_type().unwrap().is_dir() {
+            copy_dir(&e.path(), &dst);
+        } else {
+            std::fs::copy(e.path(), dst).unwrap();
+        }
+    }
+}
+
+/// Runs `reconstruct` expecting failure; returns stderr after checking the exit code and that it is not a panic.
+fn fails(args: &[&str]) -> String {
+    let o = acinonyx(args);
+    let (_, stderr) = text(&o);
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "expected exit code 1 for {args:?}, stderr: {stderr}"
+    );
+    assert!(
+        stderr.starts_with("error: "),
+        "expected an error message for {args:?}, got: {stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{args:?} panicked: {stderr}");
+    stderr
+}
+
+fn trial_dir() -> String {
+    demo().0.join("trial").to_str().unwrap().to_string()
+}
+
+#[test]
+fn missing_trial_folder() {
+    let out = scratch("missing");
+    let missing = out.join("no-such-trial");
+    let e = fails(&[
+        "reconstruct",
+        missing.to_str().unwrap(),
+        "--out",
+        out.join("res").to_str().unwrap(),
+    ]);
+    assert!(
+        e.contains("no-such-trial") && e.contains("not a folder"),
+        "{e}"
+    );
+}
+
+#[test]
+fn truncated_points_csv_names_file_and_line() {
+    let dir = scratch("truncated");
+    let trial = dir.join("trial");
+    copy_dir(&demo().0.join("trial"), &trial);
+    let csv = trial.join("points2d/cam2.csv");
+    let body = std::fs::read_to_string(&csv).unwrap();
+    // Cut the file in the middle of a data line (after its x value).
+    let lines: Vec<&str> = body.lines().collect();
+    let keep = lines.len() / 2;
+    let last = lines[keep];
+    let cut_at =
+        last.find(',').unwrap() + 1 + last[last.find(',').unwrap() + 1..].find(',').unwrap() + 4;
+    let truncated = format!(
+        "{}\n{}",
+        lines[..keep].join("\n"),
+        &last[..cut_at.min(last.len())]
+    );
+    std::fs::write(&csv, truncated).unwrap();
+    let e = fails(&[
+        "reconstruct",
+        trial.to_str().unwrap(),
+        "--out",
+        dir.join("res").to_str().unwrap(),
+    ]);
+    assert!(e.contains("cam2.csv"), "error must name the file: {e}");
+    assert!(
+        e.contains(&format!("line {}", keep + 1)),
+        "error must name line {}: {e}",
+        keep + 1
+    );
+}
+
+#[test]
+fn start_after_end() {
+    let out = scratch("start-end");
+    let e = fails(&[
+        "reconstruct",
+        &trial_dir(),
+        "--out",
+        out.to_str().unwrap(),
+        "--start",
+        "1030",
+        "--end",
+        "1010",
+    ]);
+    assert!(e.contains("1030") && e.contains("1010"), "{e}");
+}
+
+#[test]
+fn frame_range_without_data() {
+    let out = scratch("no-data");
+    let e = fails(&[
+        "reconstruct",
+        &trial_dir(),
+        "--out",
+        out.to_str().unwrap(),
+        "--start",
+        "5000",
+        "--end",
+        "5010",
+    ]);
+    assert!(e.contains("no detections") && e.contains("5000"), "{e}");
+    // And it says which frames the trial has (the demo starts at 1000).
+    assert!(e.contains("1000"), "{e}");
+}
+
+#[test]
+fn unknown_skeleton() {
+    let out = scratch("skeleton");
+    let e = fails(&[
+        "reconstruct",
+        &trial_dir(),
+        "--out",
+        out.to_str().unwrap(),
+        "--skeleton",
+        "wolf-7",
+    ]);
+    assert!(
+        e.contains("wolf-7") && e.contains("acinoset"),
+        "must name the skeleton and the choices: {e}"
+    );
+}
+
+#[test]
+fn unknown_camera() {
+    let out = scratch("camera");
+    let e = fails(&[
+        "reconstruct",
+        &trial_dir(),
+        "--out",
+        out.to_str().unwrap(),
+        "--cameras",
+        "cam2,cam9",
+    ]);
+    assert!(e.contains("cam9"), "must name the missing camera: {e}");
+}
+
+#[test]
+fn demo_prints_the_error_table() {
+    let (out, stdout) = demo();
+    assert!(
+        stdout.contains("| method | MPE (mm) | MPJPE (mm) |"),
+        "{stdout}"
+    );
+    for method in ["fte", "tri"] {
+        let row = stdout
+            .lines()
+            .find(|l| l.starts_with(&format!("| {method} |")))
+            .unwrap_or_else(|| panic!("no {method} row: {stdout}"));
+        let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+        let mpe: f64 = cells[2]
+            .parse()
+            .unwrap_or_else(|_| panic!("MPE of {method} is not a number: {row}"));
+        assert!(mpe.is_finite() && mpe > 0.0, "{row}");
+        assert!(out.join(method).join("positions.csv").is_file());
+    }
+}
+
+/// No `NaN`/`inf` token anywhere in a text file.
+fn assert_no_nan(path: &Path) {
+    let s = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    for (i, line) in s.lines().enumerate() {
+        let bad = line
+            .split(|c: char| !c.is_ascii_alphanumeric())
+            .any(|t| ["nan", "inf", "infinity"].contains(&t.to_ascii_lowercase().as_str()));
+        assert!(
+            !bad,
+            "{}: line {}: non-finite value: {line}",
+            path.display(),
+            i + 1
+        );
+    }
+}
+
+#[test]
+fn reconstruct_demo_trial_writes_finite_results() {
+    let out = scratch("reconstruct");
+    let o = acinonyx(&[
+        "reconstruct",
+        &trial_dir(),
+        "--out",
+        out.to_str().unwrap(),
+        "--no-plots",
+    ]);
+    let (_, stderr) = text(&o);
+    assert!(o.status.success(), "{stderr}");
+    for f in ["positions.csv", "states.csv", "summary.json"] {
+        assert!(out.join(f).is_file(), "{f} missing");
+        assert_no_nan(&out.join(f));
+    }
+    let positions = std::fs::read_to_string(out.join("positions.csv")).unwrap();
+    assert_eq!(positions.lines().next().unwrap(), "frame,marker,x,y,z");
+    assert_eq!(
+        positions.lines().count(),
+        1 + 40 * 20,
+        "40 frames × 20 markers"
+    );
+    let states = std::fs::read_to_string(out.join("states.csv")).unwrap();
+    assert!(
+        states
+            .lines()
+            .next()
+            .unwrap()
+            .starts_with("frame,x_0,y_0,z_0"),
+        "{}",
+        states.lines().next().unwrap()
+    );
+    assert_eq!(states.lines().count(), 41);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["method"], "fte");
+    assert_eq!(summary["frames"]["count"], 40);
+    assert!(
+        summary["reprojection_px"]["median"]
+            .as_f64()
+            .is_some_and(|m| m > 0.0 && m < 10.0),
+        "{}",
+        summary["reprojection_px"]
+    );
+}
+
+#[test]
+fn reconstruct_help_mentions_cameras() {
+    let o = acinonyx(&["reconstruct", "--help"]);
+    let (stdout, _) = text(&o);
+    assert!(o.status.success());
+    assert!(stdout.contains("--cameras"), "{stdout}");
+}
