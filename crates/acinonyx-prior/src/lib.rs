@@ -60,37 +60,9 @@ pub const POSE_DIM: usize = N_COORDS - POSE_OFFSET;
 /// A reduced state: the 28 coordinates in [`COORD_NAMES`] order.
 pub type State = [f64; N_COORDS];
 
-/// Names of the 28 reduced coordinates, as the columns of `dataset_full_pose.csv` and `states.csv`.
-pub const COORD_NAMES: [&str; N_COORDS] = [
-    "base_x",
-    "base_y",
-    "base_z",
-    "base_phi",
-    "base_theta",
-    "base_psi",
-    "bodyF_phi",
-    "bodyF_theta",
-    "bodyF_psi",
-    "neck_phi",
-    "neck_theta",
-    "neck_psi",
-    "tail0_theta",
-    "tail0_psi",
-    "tail1_theta",
-    "tail1_psi",
-    "ufl_theta",
-    "lfl_theta",
-    "hfl_theta",
-    "ufr_theta",
-    "lfr_theta",
-    "hfr_theta",
-    "ubl_theta",
-    "lbl_theta",
-    "ubr_theta",
-    "lbr_theta",
-    "hbl_theta",
-    "hbr_theta",
-];
+/// Names of the 28 reduced coordinates, as the columns of `dataset_full_pose.csv` and `states.csv`: the
+/// coordinates of the `cheetah-24` skeleton, defined once in `acinonyx-model`.
+pub const COORD_NAMES: [&str; N_COORDS] = acinonyx_model::CHEETAH24_COORDS;
 
 /// The pose part `x[6..28]` of a state.
 pub fn pose_of(x: &State) -> [f64; POSE_DIM] {
