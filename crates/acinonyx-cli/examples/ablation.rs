@@ -10,7 +10,6 @@
 //! Prints a markdown table and writes `ablation.md` and `ablation.svg` (bar chart of the means) into
 //! `--out`. The reference is used for scoring only; the reconstruction sees the 2-D points of one camera.
 
-use acinonyx_camera::{Camera, ModelHint};
 use acinonyx_eval::{metrics, read_trajectory, ReadOptions, Trajectory};
 use acinonyx_fte::priors::{add_priors, PriorTerms};
 use acinonyx_fte::{Input, Options};
@@ -102,53 +101,7 @@ fn load(dir: &Path) -> Result<Trial> {
         .metadata
         .fps
         .with_context(|| format!("{}: no fps in metadata.json", dir.display()))?;
-    let cameras = (0..trial.cameras.len())
-        .map(|i| {
-            let c = trial.scene_camera(i);
-            Camera::from_kdrt(
-                trial.cameras[i].clone(),
-                trial.scene.resolution,
-                c.k,
-                &c.d,
-                c.r,
-                c.t,
-                ModelHint::Auto,
-            )
-            .with_context(|| {
-                format!(
-                    "{}: camera {}",
-                    trial.scene.path.display(),
-                    trial.cameras[i]
-                )
-            })
-        })
-        .collect::<Result<Vec<_>>>()?;
-    let markers = skeleton.marker_names();
-    let frames: Vec<i64> = (start..=end).collect();
-    let mut points = vec![];
-    for det in &trial.detections {
-        let track = det.select_markers(&markers)?;
-        points.push(
-            frames
-                .iter()
-                .map(|&f| {
-                    track
-                        .at(f)
-                        .map(|r| r.to_vec())
-                        .unwrap_or_else(|| vec![None; markers.len()])
-                })
-                .collect(),
-        );
-    }
-    let ground_z = trial.metadata.ground_plane_height.unwrap_or(0.0);
-    let input = Input {
-        skeleton,
-        cameras: Arc::new(cameras),
-        frames,
-        fps,
-        points,
-        ground_z,
-    };
+    let input = Input::from_trial(&trial, skeleton, start, end, fps)?;
     let reference = read_trajectory(
         &dir.join("reference/gt_multiview.json"),
         &ReadOptions::default(),

@@ -3,7 +3,6 @@
 mod demo;
 mod output;
 
-use acinonyx_camera::{Camera, ModelHint};
 use acinonyx_fte::{Input, Options};
 use acinonyx_model::Skeleton;
 use anyhow::{bail, Context, Result};
@@ -162,31 +161,6 @@ pub fn load_skeleton(name: &str, animal: Option<&str>) -> Result<Skeleton> {
     )
 }
 
-/// Cameras from a trial's scene.
-fn trial_cameras(trial: &acinonyx_io::Trial) -> Result<Vec<Camera>> {
-    (0..trial.cameras.len())
-        .map(|i| {
-            let c = trial.scene_camera(i);
-            Camera::from_kdrt(
-                trial.cameras[i].clone(),
-                trial.scene.resolution,
-                c.k,
-                &c.d,
-                c.r,
-                c.t,
-                ModelHint::Auto,
-            )
-            .with_context(|| {
-                format!(
-                    "{}: camera {}",
-                    trial.scene.path.display(),
-                    trial.cameras[i]
-                )
-            })
-        })
-        .collect()
-}
-
 /// What `reconstruct` produced (used by the benchmarks).
 pub struct Reconstruction {
     summary: serde_json::Value,
@@ -218,33 +192,9 @@ fn reconstruct(a: &ReconstructArgs) -> Result<Reconstruction> {
             trial.dir.display()
         )
     })?;
-    let cameras = trial_cameras(&trial)?;
+    let input = Input::from_trial(&trial, skeleton.clone(), start, end, fps)?;
     let markers = skeleton.marker_names();
-    let frames: Vec<i64> = (start..=end).collect();
-    let mut points = vec![];
-    for det in &trial.detections {
-        let track = det.select_markers(&markers)?;
-        points.push(
-            frames
-                .iter()
-                .map(|&f| {
-                    track
-                        .at(f)
-                        .map(|r| r.to_vec())
-                        .unwrap_or_else(|| vec![None; markers.len()])
-                })
-                .collect(),
-        );
-    }
-    let ground_z = trial.metadata.ground_plane_height.unwrap_or(0.0);
-    let input = Input {
-        skeleton: skeleton.clone(),
-        cameras: Arc::new(cameras),
-        frames: frames.clone(),
-        fps,
-        points,
-        ground_z,
-    };
+    let frames = input.frames.clone();
     let mut options = Options {
         likelihood_threshold: a.likelihood,
         ..Default::default()

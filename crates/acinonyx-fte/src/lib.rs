@@ -100,6 +100,66 @@ pub struct Solution {
 }
 
 impl Input {
+    /// Assemble the input of a reconstruction from a loaded trial (already cut to `start..=end`): cameras
+    /// from its scene, and each camera's 2-D points mapped to the skeleton's markers by name for every
+    /// video frame in `start..=end` (frames without data stay empty).
+    pub fn from_trial(
+        trial: &acinonyx_io::Trial,
+        skeleton: Arc<Skeleton>,
+        start: i64,
+        end: i64,
+        fps: f64,
+    ) -> Result<Input, FteError> {
+        let cameras = (0..trial.cameras.len())
+            .map(|i| {
+                let c = trial.scene_camera(i);
+                Camera::from_kdrt(
+                    trial.cameras[i].clone(),
+                    trial.scene.resolution,
+                    c.k,
+                    &c.d,
+                    c.r,
+                    c.t,
+                    acinonyx_camera::ModelHint::Auto,
+                )
+                .map_err(|e| {
+                    FteError::Input(format!(
+                        "{}: camera {}: {e}",
+                        trial.scene.path.display(),
+                        trial.cameras[i]
+                    ))
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let markers = skeleton.marker_names();
+        let frames: Vec<i64> = (start..=end).collect();
+        let mut points = vec![];
+        for det in &trial.detections {
+            let track = det
+                .select_markers(&markers)
+                .map_err(|e| FteError::Input(e.to_string()))?;
+            points.push(
+                frames
+                    .iter()
+                    .map(|&f| {
+                        track
+                            .at(f)
+                            .map(|r| r.to_vec())
+                            .unwrap_or_else(|| vec![None; markers.len()])
+                    })
+                    .collect(),
+            );
+        }
+        Ok(Input {
+            skeleton,
+            cameras: Arc::new(cameras),
+            frames,
+            fps,
+            points,
+            ground_z: trial.metadata.ground_plane_height.unwrap_or(0.0),
+        })
+    }
+
     fn n_frames(&self) -> usize {
         self.frames.len()
     }
