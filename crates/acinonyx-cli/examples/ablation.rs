@@ -46,17 +46,13 @@ struct Args {
     /// Solver relative function tolerance (default: acinonyx_fte::Options' default).
     #[arg(long)]
     function_tolerance: Option<f64>,
-    /// Initialisation: `lead` (acinonyx_fte::initialise: trunk ray ∩ standing-height plane) or `scale`
-    /// (depth along the trunk ray from the apparent neck–tail length; see [`scale_init`]).
-    #[arg(long, default_value = "lead")]
-    init: String,
-    /// Degree (1 or 2) of the robust polynomial fitted in time to the `scale` initialisation's root track.
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u8).range(1..=2))]
-    init_degree: u8,
     /// Pose prior as the max-mixture surrogate (PosePriorBlock) instead of the exact mixture NLL
     /// (ExactPosePriorBlock, the default).
     #[arg(long)]
     max_mixture: bool,
+    /// σ (m/s) of the monocular no-side-slip term; 0 turns it off.
+    #[arg(long, default_value_t = acinonyx_fte::DEFAULT_SIDE_SLIP_SIGMA)]
+    side_slip: f64,
     /// Only these configurations (none, pose, motion, both).
     #[arg(long, value_delimiter = ',', default_value = "none,pose,motion,both")]
     configs: Vec<String>,
@@ -131,16 +127,12 @@ struct Row {
 fn run(t: &Trial, prior: &Prior, terms: &PriorTerms, a: &Args) -> Result<(Trajectory, f64)> {
     let mut opts = Options::default();
     opts.solver.max_iterations = a.max_iterations;
+    opts.monocular_side_slip = (a.side_slip > 0.0).then_some(a.side_slip);
     if let Some(tol) = a.function_tolerance {
         opts.solver.function_tolerance = tol;
     }
-    let init = a.init.as_str();
     let t0 = Instant::now();
-    let q0 = match init {
-        "lead" => acinonyx_fte::initialise(&t.input, &opts)?.0,
-        "scale" => scale_init(&t.input, a.init_degree as usize)?,
-        other => bail!("unknown --init {other} (lead, scale)"),
-    };
+    let q0 = acinonyx_fte::initialise(&t.input, &opts)?.0;
     let mut fp = acinonyx_fte::build(&t.input, &opts, &q0)?;
     add_priors(&mut fp, &t.input.skeleton, prior, terms)?;
     let summary = fp.problem.solve(&opts.solver);
@@ -173,142 +165,6 @@ fn run(t: &Trial, prior: &Prior, terms: &PriorTerms, a: &Args) -> Result<(Trajec
         .with_fps(t.input.fps)
         .with_source(&t.name);
     Ok((traj, seconds))
-}
-
-/// Least-squares polynomial of degree `deg` (≤ 2) in t, refitted without samples beyond 3 robust σ;
-/// coefficients (c0, c1, c2) of `c0 + c1·t + c2·t²`.
-fn robust_poly(t: &[f64], y: &[f64], deg: usize) -> Option<[f64; 3]> {
-    let fit = |idx: &[usize]| -> Option<[f64; 3]> {
-        let n = deg + 1;
-        if idx.len() < n + 1 {
-            return None;
-        }
-        // Normal equations (n × n, n ≤ 3), Gaussian elimination with partial pivoting.
-        let mut a = [[0.0; 4]; 3];
-        for &i in idx {
-            let pw = [1.0, t[i], t[i] * t[i]];
-            for r in 0..n {
-                for c in 0..n {
-                    a[r][c] += pw[r] * pw[c];
-                }
-                a[r][3] += pw[r] * y[i];
-            }
-        }
-        for col in 0..n {
-            let piv = (col..n).max_by(|&p, &q| a[p][col].abs().total_cmp(&a[q][col].abs()))?;
-            a.swap(col, piv);
-            if a[col][col].abs() < 1e-12 {
-                return None;
-            }
-            for r in 0..n {
-                if r != col {
-                    let f = a[r][col] / a[col][col];
-                    let pivot = a[col];
-                    for (x, p) in a[r][col..].iter_mut().zip(&pivot[col..]) {
-                        *x -= f * p;
-                    }
-                }
-            }
-        }
-        let mut out = [0.0; 3];
-        (0..n).for_each(|k| out[k] = a[k][3] / a[k][k]);
-        Some(out)
-    };
-    let eval = |c: &[f64; 3], ti: f64| c[0] + c[1] * ti + c[2] * ti * ti;
-    let all: Vec<usize> = (0..t.len()).collect();
-    let c = fit(&all)?;
-    let res: Vec<f64> = all.iter().map(|&i| (y[i] - eval(&c, t[i])).abs()).collect();
-    let mut sorted = res.clone();
-    sorted.sort_by(f64::total_cmp);
-    let mad = sorted[sorted.len() / 2].max(1e-9);
-    let keep: Vec<usize> = all
-        .into_iter()
-        .filter(|&i| res[i] <= 3.0 * 1.4826 * mad)
-        .collect();
-    fit(&keep).or(Some(c))
-}
-
-/// Monocular initialisation from the data alone, independent of the camera's height: in each frame the
-/// depth of the body along the `spine` marker's viewing ray is the zero-pose `neck_base`–`tail_base`
-/// distance over its apparent (undistorted, normalised) image length — i.e. the trunk is assumed
-/// roughly perpendicular to the line of sight, as in side-on footage. The per-frame root positions are
-/// fitted by robust polynomials in time (`degree` 1: straight lines, 2: parabolas), the heading from
-/// their direction of motion at each frame (ψ continuous, starting in [0, 2π));
-/// all joint angles 0. For cheetah-24 only (coordinates base_x, base_y, base_z, base_psi).
-fn scale_init(input: &Input, degree: usize) -> Result<Vec<Vec<f64>>> {
-    let sk = &input.skeleton;
-    let idx = |n: &str| {
-        sk.marker_index(n)
-            .with_context(|| format!("scale init needs marker {n}"))
-    };
-    let (spine, neck, tail) = (idx("spine")?, idx("neck_base")?, idx("tail_base")?);
-    let q0 = vec![0.0; sk.n_coords()];
-    let m0: Vec<[f64; 3]> = sk.markers(&q0);
-    let len = (0..3)
-        .map(|k| (m0[neck][k] - m0[tail][k]).powi(2))
-        .sum::<f64>()
-        .sqrt();
-    let cam = &input.cameras[0];
-    let (mut tt, mut xs) = (vec![], [vec![], vec![], vec![]]);
-    for f in 0..input.frames.len() {
-        let pts = &input.points[0][f];
-        let get = |l: usize| pts[l].as_ref().and_then(|p| cam.undistort([p.x, p.y]));
-        let (Some(ns), Some(nn), Some(nt)) = (get(spine), get(neck), get(tail)) else {
-            continue;
-        };
-        let ell = ((nn[0] - nt[0]).powi(2) + (nn[1] - nt[1]).powi(2)).sqrt();
-        if ell < 1e-6 {
-            continue;
-        }
-        let depth = len / ell;
-        let ext = cam
-            .extrinsics_at(input.frames[f])
-            .context("camera pose missing")?;
-        let c = ext.centre();
-        for k in 0..3 {
-            let d = ext.r[0][k] * ns[0] + ext.r[1][k] * ns[1] + ext.r[2][k];
-            xs[k].push(c[k] + depth * d);
-        }
-        tt.push(input.frames[f] as f64);
-    }
-    // Time relative to the middle frame keeps the quadratic well conditioned.
-    let t_mid = (input.frames[0] + input.frames[input.frames.len() - 1]) as f64 / 2.0;
-    tt.iter_mut().for_each(|t| *t -= t_mid);
-    let curves: Vec<[f64; 3]> = (0..3)
-        .map(|k| robust_poly(&tt, &xs[k], degree))
-        .collect::<Option<_>>()
-        .context("scale init: too few frames with spine, neck_base and tail_base")?;
-    let ci = |n: &str| {
-        sk.coord_index(n)
-            .with_context(|| format!("scale init needs coordinate {n}"))
-    };
-    let (ix, iy, iz, ipsi) = (ci("base_x")?, ci("base_y")?, ci("base_z")?, ci("base_psi")?);
-    let o = m0[spine];
-    let mut prev_psi: Option<f64> = None;
-    Ok(input
-        .frames
-        .iter()
-        .map(|&f| {
-            let t = f as f64 - t_mid;
-            // Heading = direction of motion; the zero pose faces −x, so ψ = heading + π, kept continuous
-            // from frame to frame and started in [0, 2π).
-            let v = [0, 1].map(|k| curves[k][1] + 2.0 * curves[k][2] * t);
-            let mut psi =
-                (v[1].atan2(v[0]) + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI);
-            if let Some(p) = prev_psi {
-                psi +=
-                    ((p - psi) / (2.0 * std::f64::consts::PI)).round() * 2.0 * std::f64::consts::PI;
-            }
-            prev_psi = Some(psi);
-            let (s, co) = psi.sin_cos();
-            let off = [co * o[0] - s * o[1], s * o[0] + co * o[1], o[2]];
-            let mut q = q0.clone();
-            let p =
-                [0, 1, 2].map(|k| curves[k][0] + curves[k][1] * t + curves[k][2] * t * t - off[k]);
-            (q[ix], q[iy], q[iz], q[ipsi]) = (p[0], p[1], p[2], psi);
-            q
-        })
-        .collect())
 }
 
 /// The paper's metrics per (trial, method) from paper_metrics_dev_trials.csv.
@@ -458,7 +314,7 @@ fn main() -> Result<()> {
     let mut md = String::new();
     writeln!(
         md,
-        "prior: {} (K = {}, window {}); weights pose {}, motion {}; pose form {}; init {}\n",
+        "prior: {} (K = {}, window {}); weights pose {}, motion {}; pose form {}; side slip σ {}\n",
         a.prior.display(),
         prior.pose.n_components(),
         prior.motion.window(),
@@ -469,7 +325,11 @@ fn main() -> Result<()> {
         } else {
             "max-mixture"
         },
-        a.init
+        if a.side_slip > 0.0 {
+            format!("{} m/s", a.side_slip)
+        } else {
+            "off".into()
+        }
     )?;
     writeln!(md, "| trial | prior | MPE (mm) | MPJPE (mm) | CVE (m/s) | time (s) | paper MPE | paper MPJPE | paper CVE | paper time (s) |")?;
     writeln!(md, "|---|---|---|---|---|---|---|---|---|---|")?;

@@ -233,6 +233,7 @@ pub fn run(a: &DemoArgs) -> Result<()> {
             likelihood: 0.5,
             max_iterations: 100,
             outlier_px: None,
+            side_slip: acinonyx_fte::DEFAULT_SIDE_SLIP_SIGMA,
             init_states: None,
             prior: None,
             no_pose_prior: false,

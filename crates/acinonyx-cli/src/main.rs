@@ -107,6 +107,10 @@ struct ReconstructArgs {
     /// (px) and solve again.
     #[arg(long)]
     outlier_px: Option<f64>,
+    /// With one camera: σ (m/s) of the no-side-slip term that ties the trunk's horizontal velocity to
+    /// its heading (depth drift is otherwise invisible); 0 = off.
+    #[arg(long, default_value_t = acinonyx_fte::DEFAULT_SIDE_SLIP_SIGMA)]
+    side_slip: f64,
     /// Data-driven prior file (`acinonyx prior train`): adds the GMM pose prior and the linear motion
     /// prior (cheetah-24 skeleton).
     #[arg(long)]
@@ -195,8 +199,15 @@ fn reconstruct(a: &ReconstructArgs) -> Result<Reconstruction> {
     let input = Input::from_trial(&trial, skeleton.clone(), start, end, fps)?;
     let markers = skeleton.marker_names();
     let frames = input.frames.clone();
+    if !(a.side_slip >= 0.0 && a.side_slip.is_finite()) {
+        bail!(
+            "--side-slip must be a finite σ ≥ 0 (m/s), got {}",
+            a.side_slip
+        );
+    }
     let mut options = Options {
         likelihood_threshold: a.likelihood,
+        monocular_side_slip: (a.side_slip > 0.0).then_some(a.side_slip),
         ..Default::default()
     };
     options.solver.max_iterations = a.max_iterations;

@@ -187,3 +187,166 @@ impl CostFunction for MarkerTargets {
         r.iter().all(|v| v.is_finite())
     }
 }
+
+/// No side slip: a running animal moves where its trunk points. Residual: the horizontal velocity of
+/// the `mid` marker (central difference of frames n−1 and n+1) across the trunk's horizontal heading at
+/// frame n (`front` − `back`), over σ (m/s). Parameter blocks: q of frames n−1, n, n+1.
+///
+/// With one camera the depth velocity is otherwise free: the constant-acceleration model accepts any
+/// drift along the line of sight that the image cannot see. Coupling the velocity to the heading (which
+/// the image does constrain through the body's apparent shape) removes that drift.
+pub struct SideSlip {
+    /// Skeleton.
+    pub skeleton: Arc<Skeleton>,
+    /// Marker at the front of the trunk (e.g. `neck_base`).
+    pub front: usize,
+    /// Marker at the back of the trunk (e.g. `tail_base`).
+    pub back: usize,
+    /// Marker whose velocity is the body's (e.g. `spine`).
+    pub mid: usize,
+    /// Frame rate (Hz).
+    pub fps: f64,
+    /// σ of the lateral velocity (m/s).
+    pub sigma: f64,
+}
+
+impl CostFunction for SideSlip {
+    fn num_residuals(&self) -> usize {
+        1
+    }
+    fn evaluate(&self, params: &[&[f64]], r: &mut [f64], jac: Option<&mut [Vec<f64>]>) -> bool {
+        let sk = &self.skeleton;
+        let p = sk.n_coords();
+        // Only the markers this term reads: `mid` at frames n ± 1, `front` and `back` at frame n.
+        let sets: [&[usize]; 3] = [&[self.mid], &[self.front, self.back], &[self.mid]];
+        let mut pos: [Vec<[f64; 3]>; 3] = Default::default();
+        let mut fk: [Vec<f64>; 3] = Default::default();
+        for k in 0..3 {
+            if jac.is_some() {
+                pos[k] = vec![[0.0; 3]; sets[k].len()];
+                fk[k] = vec![0.0; 3 * sets[k].len() * p];
+                sk.markers_subset_with_jacobian(params[k], sets[k], &mut pos[k], &mut fk[k]);
+            } else {
+                pos[k] = sk.markers_subset(params[k], sets[k]);
+            }
+        }
+        let half = 0.5 * self.fps;
+        let v = [0, 1].map(|k| (pos[2][0][k] - pos[0][0][k]) * half);
+        let h = [0, 1].map(|k| pos[1][0][k] - pos[1][1][k]);
+        let nh = (h[0] * h[0] + h[1] * h[1]).sqrt();
+        if nh < 1e-9 {
+            r[0] = 0.0;
+            if let Some(j) = jac {
+                j.iter_mut().for_each(|b| b.fill(0.0));
+            }
+            return true;
+        }
+        let u = [h[0] / nh, h[1] / nh];
+        r[0] = (v[0] * u[1] - v[1] * u[0]) / self.sigma;
+        if let Some(j) = jac {
+            // ∂r/∂v and ∂r/∂h (through the normalisation ĥ = h/|h|).
+            let dv = [u[1] / self.sigma, -u[0] / self.sigma];
+            let c = [-v[1], v[0]];
+            let cu = c[0] * u[0] + c[1] * u[1];
+            let dh = [0, 1].map(|k| (c[k] - cu * u[k]) / (nh * self.sigma));
+            // Row of marker i (within its frame's set), axis k.
+            let row = |f: usize, i: usize, k: usize, c: usize| fk[f][(3 * i + k) * p + c];
+            for c in 0..p {
+                let dmid1 = dv[0] * row(2, 0, 0, c) + dv[1] * row(2, 0, 1, c);
+                let dmid0 = dv[0] * row(0, 0, 0, c) + dv[1] * row(0, 0, 1, c);
+                j[2][c] = half * dmid1;
+                j[0][c] = -half * dmid0;
+                j[1][c] = (0..2)
+                    .map(|k| dh[k] * (row(1, 0, k, c) - row(1, 1, k, c)))
+                    .sum();
+            }
+        }
+        r[0].is_finite()
+    }
+}
+
+/// Monocular initialisation stage: one frame of a rigid trunk. Parameters `[x, y, z, ψ]`: the world
+/// position of a reference marker and the body's world heading; marker l sits at
+/// `p + Rz(ψ)·offsets[l]` (offsets at heading 0, relative to the reference marker). Residual: weighted
+/// pixel error in one camera, as [`FrameMeasurements`].
+pub struct RigidTrunk {
+    /// The camera.
+    pub camera: Camera,
+    /// Its pose at this frame.
+    pub extrinsics: Extrinsics,
+    /// Marker offsets (heading 0), indexed by `Obs::marker`.
+    pub offsets: Arc<Vec<[f64; 3]>>,
+    /// Observations (camera index ignored).
+    pub obs: Vec<Obs>,
+}
+
+impl CostFunction for RigidTrunk {
+    fn num_residuals(&self) -> usize {
+        2 * self.obs.len()
+    }
+    fn evaluate(&self, params: &[&[f64]], r: &mut [f64], jac: Option<&mut [Vec<f64>]>) -> bool {
+        let x = params[0];
+        let (s, c) = x[3].sin_cos();
+        let mut jac = jac;
+        for (i, o) in self.obs.iter().enumerate() {
+            let v = self.offsets[o.marker];
+            let rv = [c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]];
+            let w = [x[0] + rv[0], x[1] + rv[1], x[2] + rv[2]];
+            match self.camera.project_with_jacobian(&self.extrinsics, w) {
+                Some((uv, dj)) => {
+                    r[2 * i] = o.weight * (uv[0] - o.uv[0]);
+                    r[2 * i + 1] = o.weight * (uv[1] - o.uv[1]);
+                    if let Some(j) = jac.as_deref_mut() {
+                        // ∂w/∂p = I, ∂w/∂ψ = e_z × Rz(ψ)v.
+                        let dpsi = [-rv[1], rv[0], 0.0];
+                        for a in 0..2 {
+                            let row = &mut j[0][(2 * i + a) * 4..(2 * i + a + 1) * 4];
+                            for k in 0..3 {
+                                row[k] = o.weight * dj[a][k];
+                            }
+                            row[3] = o.weight * (0..3).map(|k| dj[a][k] * dpsi[k]).sum::<f64>();
+                        }
+                    }
+                }
+                None => {
+                    r[2 * i] = BEHIND_CAMERA_RESIDUAL;
+                    r[2 * i + 1] = BEHIND_CAMERA_RESIDUAL;
+                    if let Some(j) = jac.as_deref_mut() {
+                        j[0][2 * i * 4..(2 * i + 2) * 4].fill(0.0);
+                    }
+                }
+            }
+        }
+        r.iter().all(|v| v.is_finite())
+    }
+}
+
+/// [`SideSlip`] for the rigid-trunk stage: parameters `[x, y, z, ψ]` of frames n−1, n, n+1; residual
+/// the horizontal velocity across the heading ψ_n, over σ (m/s).
+pub struct RigidSideSlip {
+    /// Frame rate (Hz).
+    pub fps: f64,
+    /// σ of the lateral velocity (m/s).
+    pub sigma: f64,
+}
+
+impl CostFunction for RigidSideSlip {
+    fn num_residuals(&self) -> usize {
+        1
+    }
+    fn evaluate(&self, params: &[&[f64]], r: &mut [f64], jac: Option<&mut [Vec<f64>]>) -> bool {
+        let half = 0.5 * self.fps;
+        let v = [0, 1].map(|k| (params[2][k] - params[0][k]) * half);
+        let (s, c) = params[1][3].sin_cos();
+        r[0] = (v[0] * s - v[1] * c) / self.sigma;
+        if let Some(j) = jac {
+            j.iter_mut().for_each(|b| b.fill(0.0));
+            j[2][0] = half * s / self.sigma;
+            j[2][1] = -half * c / self.sigma;
+            j[0][0] = -half * s / self.sigma;
+            j[0][1] = half * c / self.sigma;
+            j[1][3] = (v[0] * c + v[1] * s) / self.sigma;
+        }
+        r[0].is_finite()
+    }
+}

@@ -5,7 +5,7 @@
 
 use acinonyx_camera::{Camera, ModelHint};
 use acinonyx_fte::problem::{
-    ConstantAcceleration, FrameMeasurements, MarkerTargets, Obs, BEHIND_CAMERA_RESIDUAL,
+    ConstantAcceleration, FrameMeasurements, MarkerTargets, Obs, SideSlip, BEHIND_CAMERA_RESIDUAL,
 };
 use acinonyx_model::{acinoset, cheetah24, Skeleton};
 use acinonyx_solver::{check_jacobians, CostFunction};
@@ -216,6 +216,88 @@ fn constant_acceleration_both_skeletons() {
             sk.name()
         );
     }
+}
+
+#[test]
+fn side_slip_both_skeletons() {
+    for (sk, max_angle) in [(acinoset(), PI), (cheetah24("jules"), 0.3)] {
+        let sk = Arc::new(sk);
+        let idx = |n: &str| sk.marker_index(n).expect("marker");
+        let mut rng = StdRng::seed_from_u64(41);
+        for trial in 0..4 {
+            let qs: Vec<Vec<f64>> = (0..3)
+                .map(|_| random_pose(&sk, &mut rng, max_angle))
+                .collect();
+            let cost = SideSlip {
+                skeleton: sk.clone(),
+                front: idx("neck_base"),
+                back: idx("tail_base"),
+                mid: idx("spine"),
+                fps: 90.0,
+                sigma: 1.0,
+            };
+            let refs: Vec<&[f64]> = qs.iter().map(|q| q.as_slice()).collect();
+            let mut r = [0.0];
+            assert!(cost.evaluate(&refs, &mut r, None));
+            assert!(
+                r[0].abs() > 1e-3,
+                "trial {trial}: a random pose slips sideways"
+            );
+            let err = check_jacobians(&cost, &refs, STEP);
+            assert!(
+                err < TOL,
+                "{} side slip {trial}: relative error {err:e}",
+                sk.name()
+            );
+        }
+    }
+}
+
+#[test]
+fn side_slip_is_zero_when_moving_straight_ahead() {
+    // The zero pose translated along its own heading: no lateral velocity.
+    let sk = Arc::new(cheetah24("jules"));
+    let idx = |n: &str| sk.marker_index(n).expect("marker");
+    let q0 = vec![0.0; sk.n_coords()];
+    let m = sk.markers(&q0);
+    let h = [
+        m[idx("neck_base")][0] - m[idx("tail_base")][0],
+        m[idx("neck_base")][1] - m[idx("tail_base")][1],
+    ];
+    let root = sk.root_position();
+    let shifted = |s: f64| {
+        let mut q = q0.clone();
+        for k in 0..2 {
+            q[root[k].index] += root[k].sign * s * h[k];
+        }
+        q
+    };
+    let (a, b, c) = (shifted(-0.1), q0.clone(), shifted(0.1));
+    let cost = SideSlip {
+        skeleton: sk.clone(),
+        front: idx("neck_base"),
+        back: idx("tail_base"),
+        mid: idx("spine"),
+        fps: 90.0,
+        sigma: 1.0,
+    };
+    let mut r = [1.0];
+    assert!(cost.evaluate(&[&a, &b, &c], &mut r, None));
+    assert!(r[0].abs() < 1e-12, "residual {}", r[0]);
+    // Moving sideways at 1 m/s gives a residual of 1 (σ = 1 m/s).
+    let n = (h[0] * h[0] + h[1] * h[1]).sqrt();
+    let side = [-h[1] / n, h[0] / n];
+    let step = 1.0 / 90.0;
+    let mv = |s: f64| {
+        let mut q = q0.clone();
+        for k in 0..2 {
+            q[root[k].index] += root[k].sign * s * side[k];
+        }
+        q
+    };
+    let (a, c) = (mv(-step), mv(step));
+    assert!(cost.evaluate(&[&a, &b, &c], &mut r, None));
+    assert!((r[0].abs() - 1.0).abs() < 1e-9, "residual {}", r[0]);
 }
 
 #[test]

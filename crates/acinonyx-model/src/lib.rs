@@ -4,7 +4,9 @@
 //! limits, per-coordinate model σ, optional masses) read from a documented TOML/JSON file
 //! ([`spec`]) or built in ([`builtin`]: `acinoset`, `cheetah-24`). Forward kinematics ([`fk`]) is generic
 //! over the scalar type, so the same code gives positions in `f64` and exact Jacobians through the
-//! dual numbers of `num-dual` — the solver never sees finite differences.
+//! dual numbers of `num-dual` — the solver never sees finite differences. Marker Jacobians
+//! ([`Skeleton::markers_with_jacobian`]) are analytic, with dual numbers only where the joint
+//! constraints make the absolute link angles nonlinear in the coordinates.
 
 pub mod builtin;
 pub mod fk;

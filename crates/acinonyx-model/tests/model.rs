@@ -86,6 +86,314 @@ fn jacobian_is_finite_at_the_straight_standing_pose() {
     }
 }
 
+/// Fixed-seed LCG pose of a skeleton: coordinates uniform in their bounds clipped to ±`r`.
+fn lcg_pose(sk: &Skeleton, seed: &mut u64, r: f64) -> Vec<f64> {
+    let (lo, hi) = sk.bounds();
+    (0..sk.n_coords())
+        .map(|i| {
+            *seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let u = (*seed >> 11) as f64 / (1u64 << 53) as f64;
+            let (a, b) = (lo[i].max(-r), hi[i].min(r));
+            a + (b - a) * u
+        })
+        .collect()
+}
+
+/// Sets link `l`'s own pitch coordinate so that its absolute pitch θ becomes `target`.
+fn set_abs_pitch(sk: &Skeleton, q: &mut [f64], l: usize, target: f64) {
+    let acinonyx_model::spec::Joint::Euler { theta: Some(t), .. } = sk.links[l].joint else {
+        panic!("link {l} has no pitch coordinate")
+    };
+    let parent = sk.links[l]
+        .parent
+        .map_or(0.0, |p| sk.absolute_euler(q)[p][1]);
+    q[t.index] = (target - parent) / t.sign;
+    assert!((sk.absolute_euler(q)[l][1] - target).abs() < 1e-12);
+}
+
+fn jac_of(sk: &Skeleton, q: &[f64], ad: bool) -> (Vec<[f64; 3]>, Vec<f64>) {
+    let (l, p) = (sk.n_markers(), sk.n_coords());
+    let mut pos = vec![[0.0; 3]; l];
+    let mut jac = vec![0.0; 3 * l * p];
+    if ad {
+        sk.markers_with_jacobian_ad(q, &mut pos, &mut jac);
+    } else {
+        sk.markers_with_jacobian(q, &mut pos, &mut jac);
+    }
+    (pos, jac)
+}
+
+#[test]
+fn analytic_cheetah24_jacobian_matches_dual_numbers_and_finite_differences() {
+    let mut seed = 7u64;
+    for animal in acinonyx_model::builtin::CHEETAH_ANIMALS {
+        let sk = acinonyx_model::builtin("cheetah-24", Some(animal)).unwrap();
+        let (l, p) = (sk.n_markers(), sk.n_coords());
+        // Moderate poses are checked against finite differences too; wild ones (up to ±1 rad per
+        // coordinate, hinges near their solvability limit where h = 1e-6 is too coarse) only against duals.
+        let mut poses: Vec<(Vec<f64>, bool)> = (0..10)
+            .map(|i| {
+                (
+                    lcg_pose(&sk, &mut seed, if i < 6 { 0.5 } else { 1.0 }),
+                    i < 6,
+                )
+            })
+            .collect();
+        // Straight standing pose, and absolute pitches near ±π/2 of the body and of every hinged link.
+        let mut standing = vec![0.0; p];
+        standing[5] = std::f64::consts::PI;
+        poses.push((standing, false));
+        for (i, link) in sk.links.iter().enumerate() {
+            let acinonyx_model::spec::Joint::Euler { theta: Some(_), .. } = link.joint else {
+                continue;
+            };
+            for target in [1.0 - 1e-3, 1.0 - 1e-7, -1.0 + 1e-5] {
+                let mut q = lcg_pose(&sk, &mut seed, 0.5);
+                set_abs_pitch(&sk, &mut q, i, target * std::f64::consts::FRAC_PI_2);
+                poses.push((q, false));
+            }
+        }
+        for (n, (q, fd_check)) in poses.iter().enumerate() {
+            let (pos, jac) = jac_of(&sk, q, false);
+            let (_, jac_ad) = jac_of(&sk, q, true);
+            for (a, b) in pos.iter().zip(&sk.markers(q)) {
+                for k in 0..3 {
+                    assert!(
+                        (a[k] - b[k]).abs() < 1e-12,
+                        "{animal} pose {n}: {a:?} vs {b:?}"
+                    );
+                }
+            }
+            assert!(
+                jac.iter().all(|v| v.is_finite()),
+                "{animal} pose {n}: non-finite"
+            );
+            let scale = jac_ad.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+            for (i, (a, b)) in jac.iter().zip(&jac_ad).enumerate() {
+                assert!(
+                    (a - b).abs() <= 1e-12 * scale,
+                    "{animal} pose {n} entry {i} (marker {}, coord {}): analytic {a} vs dual {b}",
+                    i / (3 * p),
+                    i % p
+                );
+            }
+            if !fd_check {
+                continue;
+            }
+            let h = 1e-6;
+            for j in 0..p {
+                let (mut qp, mut qm) = (q.clone(), q.clone());
+                qp[j] += h;
+                qm[j] -= h;
+                let (mp, mm) = (sk.markers(&qp), sk.markers(&qm));
+                for m in 0..l {
+                    for k in 0..3 {
+                        let fd = (mp[m][k] - mm[m][k]) / (2.0 * h);
+                        let an = jac[(3 * m + k) * p + j];
+                        assert!(
+                            (fd - an).abs() < 1e-7 * (1.0 + an.abs()),
+                            "{animal} pose {n} marker {m} axis {k} coord {j}: fd {fd} vs {an}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// A synthetic euler-difference skeleton: a chain of `n_free` free links, then a hinge and a universal
+/// joint, plus a side branch (hinge, universal joint) off link 1. With `share` the side branch's universal
+/// joint is rewired to the yaw coordinate of the chain's one (files reject that, but the links
+/// are public data; the Jacobian then goes without per-path slot compression).
+fn synthetic_chain(n_free: usize, share: bool) -> Skeleton {
+    let mut coords = vec!["x".to_string(), "y".into(), "z".into()];
+    let mut links = String::new();
+    let mut markers = String::new();
+    let mut coord = |name: String| {
+        coords.push(name.clone());
+        name
+    };
+    let joint = |kind: &str, angles: &[(&str, String)]| {
+        let mut j = format!("[links.joint]\nkind = \"{kind}\"\n");
+        for (a, c) in angles {
+            j += &format!("{a} = \"{c}\"\n");
+        }
+        j
+    };
+    let root = joint(
+        "root",
+        &[
+            ("phi", coord("r_phi".into())),
+            ("theta", coord("r_theta".into())),
+            ("psi", coord("r_psi".into())),
+        ],
+    );
+    links += &format!("[[links]]\nname = \"l0\"\nposition = [\"x\", \"y\", \"z\"]\n{root}");
+    let mut names = vec!["l0".to_string()];
+    let mut add = |name: String, parent: &str, j: String| {
+        links += &format!(
+            "[[links]]\nname = \"{name}\"\nparent = \"{parent}\"\norigin = [0.21, -0.03, 0.05]\n{j}"
+        );
+        names.push(name);
+    };
+    for i in 1..=n_free {
+        let j = joint(
+            "free",
+            &[
+                ("phi", coord(format!("f{i}_phi"))),
+                ("theta", format!("-{}", coord(format!("f{i}_theta")))),
+                ("psi", coord(format!("f{i}_psi"))),
+            ],
+        );
+        add(format!("l{i}"), &format!("l{}", i - 1), j);
+    }
+    let last = format!("l{n_free}");
+    add(
+        "hinge".into(),
+        &last,
+        joint("revolute-y", &[("theta", coord("h_theta".into()))]),
+    );
+    let j = joint(
+        "hooke-yz",
+        &[
+            ("theta", coord("u_theta".into())),
+            ("psi", coord("u_psi".into())),
+        ],
+    );
+    add("universal".into(), "hinge", j);
+    add(
+        "side_hinge".into(),
+        "l1",
+        joint("revolute-y", &[("theta", coord("s_theta".into()))]),
+    );
+    let j = joint(
+        "hooke-yz",
+        &[
+            ("theta", coord("su_theta".into())),
+            ("psi", coord("su_psi".into())),
+        ],
+    );
+    add("side_universal".into(), "side_hinge", j);
+    for (i, l) in names.iter().enumerate() {
+        markers += &format!(
+            "[[markers]]\nname = \"m{i}\"\nlink = \"{l}\"\noffset = [0.1, 0.04, -0.07]\nsigma_px = 1.0\n"
+        );
+    }
+    let mut text = "name = \"chain\"\nconvention = \"euler-difference\"\n".to_string();
+    for c in &coords {
+        text += &format!("[[coordinates]]\nname = \"{c}\"\nsigma = 1.0\n");
+    }
+    let spec: SkeletonSpec = toml::from_str(&(text + &links + &markers)).unwrap();
+    let mut sk = Skeleton::from_spec(spec, "synthetic").unwrap();
+    if share {
+        use acinonyx_model::spec::Joint;
+        let (u, su) = (n_free + 2, n_free + 4);
+        assert_eq!(
+            (&*sk.links[u].name, &*sk.links[su].name),
+            ("universal", "side_universal")
+        );
+        let Joint::Euler { psi: shared, .. } = sk.links[u].joint else {
+            unreachable!()
+        };
+        let Joint::Euler { psi, .. } = &mut sk.links[su].joint else {
+            unreachable!()
+        };
+        *psi = shared;
+    }
+    sk
+}
+
+#[test]
+fn analytic_jacobian_of_synthetic_skeletons_matches_dual_numbers() {
+    // Small and large (more than 40 slots: column blocks), tree-shaped and with a shared coordinate.
+    let mut seed = 11u64;
+    for (n_free, share) in [(2, false), (2, true), (15, false), (15, true)] {
+        let sk = synthetic_chain(n_free, share);
+        for n in 0..4 {
+            let q = lcg_pose(&sk, &mut seed, 0.4);
+            let (pos, jac) = jac_of(&sk, &q, false);
+            let (_, jac_ad) = jac_of(&sk, &q, true);
+            for (a, b) in pos.iter().zip(&sk.markers(&q)) {
+                for k in 0..3 {
+                    assert!((a[k] - b[k]).abs() < 1e-12, "{n_free}/{share} pose {n}");
+                }
+            }
+            let scale = jac_ad.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+            for (i, (a, b)) in jac.iter().zip(&jac_ad).enumerate() {
+                assert!(
+                    (a - b).abs() <= 1e-12 * scale,
+                    "{n_free}/{share} pose {n} entry {i}: analytic {a} vs dual {b}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn marker_subsets_equal_the_full_calls_bit_for_bit() {
+    let mut skeletons = vec![acinoset()];
+    for animal in acinonyx_model::builtin::CHEETAH_ANIMALS {
+        skeletons.push(acinonyx_model::builtin("cheetah-24", Some(animal)).unwrap());
+    }
+    skeletons.push(synthetic_chain(3, true));
+    let mut seed = 23u64;
+    for sk in &skeletons {
+        let (l, p) = (sk.n_markers(), sk.n_coords());
+        let trunk: Vec<usize> = ["neck_base", "tail_base", "spine"]
+            .iter()
+            .filter_map(|n| sk.marker_index(n))
+            .collect();
+        assert!(
+            sk.name() == "chain" || trunk.len() == 3,
+            "{}: trunk markers",
+            sk.name()
+        );
+        let subsets: Vec<Vec<usize>> = vec![
+            vec![0],
+            vec![l - 1],
+            trunk,
+            (0..l).collect(),
+            (0..l).rev().collect(),
+            vec![l / 2, 1, l / 2, l / 2],
+            vec![],
+        ];
+        for n in 0..6 {
+            let q = if n < 3 {
+                pseudo_random_pose(sk, seed + n)
+            } else {
+                lcg_pose(sk, &mut seed, 1.0)
+            };
+            let full_pos = sk.markers(&q);
+            // (The analytic Jacobian path's positions may differ from `markers` in the last bit.)
+            let (jpos, jac) = jac_of(sk, &q, false);
+            for sub in &subsets {
+                let m = sub.len();
+                let (mut pos, mut sjac) = (vec![[0.0; 3]; m], vec![f64::NAN; 3 * m * p]);
+                sk.markers_subset_with_jacobian(&q, sub, &mut pos, &mut sjac);
+                let only = sk.markers_subset(&q, sub);
+                for (i, &mi) in sub.iter().enumerate() {
+                    let what = format!("{} pose {n} subset {sub:?} marker {mi}", sk.name());
+                    assert_eq!(pos[i], jpos[mi], "{what}: position");
+                    assert_eq!(only[i], full_pos[mi], "{what}: markers_subset");
+                    assert_eq!(
+                        sjac[3 * i * p..3 * (i + 1) * p],
+                        jac[3 * mi * p..3 * (mi + 1) * p],
+                        "{what}: Jacobian rows"
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+#[should_panic(expected = "marker index 24 out of range")]
+fn marker_subset_rejects_an_out_of_range_index() {
+    cheetah24("jules").markers_subset(&[0.0; 28], &[3, 24]);
+}
+
 #[test]
 fn skeleton_file_round_trips_through_toml_and_json() {
     for sk in [acinoset(), cheetah24("phantom")] {

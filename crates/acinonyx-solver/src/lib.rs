@@ -482,15 +482,39 @@ impl Problem {
             None,
             pat.row_idx.clone(),
         );
-        // Frames are ordered in time, so the natural order of the block-banded matrix has no fill-in
-        // beyond the band: no reordering.
-        let sym_llt = factorize_symbolic_cholesky(
-            symbolic.as_ref(),
-            Side::Lower,
-            SymmetricOrdering::Amd,
-            Default::default(),
-        )
-        .expect("symbolic Cholesky of a valid pattern");
+        // Frames are added in time order, so the natural order of a block-banded matrix has no fill-in
+        // beyond the band and spares faer a permutation of H on every refactorisation (its symbolic
+        // analysis in natural order reads the upper triangle: the transposed pattern, same structure).
+        // AMD is kept when it fills much less (blocks added out of order, global parameters).
+        let sym_llt = {
+            let upper = transpose_pattern(&pat, n);
+            let natural = SymbolicSparseColMat::<usize>::new_checked(
+                n,
+                n,
+                upper.0.clone(),
+                None,
+                upper.1.clone(),
+            );
+            let nat = factorize_symbolic_cholesky(
+                natural.as_ref(),
+                Side::Upper,
+                SymmetricOrdering::Identity,
+                Default::default(),
+            )
+            .expect("symbolic Cholesky of a valid pattern");
+            let amd = factorize_symbolic_cholesky(
+                symbolic.as_ref(),
+                Side::Lower,
+                SymmetricOrdering::Amd,
+                Default::default(),
+            )
+            .expect("symbolic Cholesky of a valid pattern");
+            if nat.len_val() as f64 <= 1.5 * amd.len_val() as f64 {
+                nat
+            } else {
+                amd
+            }
+        };
         let mut l_values = vec![0.0; sym_llt.len_val()];
         let mut scratch = MemBuffer::new(StackReq::any_of(&[
             sym_llt.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
@@ -592,9 +616,20 @@ impl Problem {
             let step: Vec<f64> = (0..n).map(|k| trial[k] - self.x[k]).collect();
             let step_norm = step.iter().map(|v| v * v).sum::<f64>().sqrt();
             let x_norm = self.x.iter().map(|v| v * v).sum::<f64>().sqrt();
-            // Predicted decrease of the quadratic model gᵀs + ½ sᵀHs.
-            let hs = sym_lower_matvec(&pat, &h, &step);
-            let predicted = -(dot(&g, &step) + 0.5 * dot(&step, &hs));
+            // Predicted decrease of the quadratic model gᵀs + ½ sᵀHs. Unless the projection changed the
+            // step, (H + λD)s = −g on the free variables gives sᵀHs = −gᵀs − λ sᵀDs without a product.
+            let projected = (0..n).any(|k| {
+                let v = self.x[k] + delta[k];
+                v < self.lower[k] || v > self.upper[k]
+            });
+            let predicted = if projected {
+                -(dot(&g, &step) + 0.5 * dot(&step, &sym_lower_matvec(&pat, &h, &step)))
+            } else {
+                let dsd = (0..n)
+                    .map(|k| h[diag_pos[k]].max(1e-9) * delta[k] * delta[k])
+                    .sum::<f64>();
+                0.5 * (lambda * dsd - dot(&g, &delta))
+            };
             let new_cost = self.evaluate_cost(&trial).map(|c| c.0);
             let accepted = match new_cost {
                 Some(c) if c < cost => {
@@ -672,6 +707,7 @@ impl Problem {
         let mut wg = Vec::new();
         let mut wj: Vec<f64> = Vec::new();
         let mut prod: Vec<f64> = Vec::new();
+        let mut nzs: Vec<(usize, usize, f64)> = Vec::new();
         for (rb, ev) in self.residuals.iter().zip(evaluated) {
             let Some((r, jac)) = ev else {
                 continue; // cannot happen at an accepted point; skip defensively
@@ -693,6 +729,7 @@ impl Problem {
                     }
                 }
             }
+            // Gradient g += Jᵀ (2ρ′r).
             for (a, &ba) in rb.blocks.iter().enumerate() {
                 let pa = &self.blocks[ba];
                 let ja = &jac[a];
@@ -704,6 +741,92 @@ impl Problem {
                         }
                     }
                 }
+            }
+            // Pattern positions of this block's block pairs (a ≥ b by block index): starts[a][b][cc] is
+            // where column cc of block b meets block a's first stored row.
+            let starts: Vec<Vec<Option<&[usize]>>> = rb
+                .blocks
+                .iter()
+                .map(|&ba| {
+                    rb.blocks
+                        .iter()
+                        .map(|&bb| {
+                            (ba >= bb).then(|| {
+                                pat.start[bb]
+                                    .iter()
+                                    .find(|(i, _)| *i == ba)
+                                    .expect("pattern covers every pair")
+                                    .1
+                                    .as_slice()
+                            })
+                        })
+                        .collect()
+                })
+                .collect();
+            // Sparse Jacobian rows (a motion model's rows touch a few coordinates of each frame, a marker
+            // only its kinematic chain): H += w_i J_iᵀ J_i over the non-zeros of each row. Dense blocks:
+            // J_aᵀ diag(w) J_b by matrix products.
+            let mut sparse_work = 0usize;
+            for i in 0..m {
+                let nz: usize = rb
+                    .blocks
+                    .iter()
+                    .enumerate()
+                    .map(|(a, &ba)| {
+                        let sz = self.blocks[ba].size;
+                        jac[a][i * sz..(i + 1) * sz]
+                            .iter()
+                            .filter(|v| **v != 0.0)
+                            .count()
+                    })
+                    .sum();
+                sparse_work += nz * (nz + 1) / 2;
+            }
+            let dense_work: usize = rb
+                .blocks
+                .iter()
+                .enumerate()
+                .flat_map(|(a, &ba)| rb.blocks[..=a].iter().map(move |&bb| (ba, bb)))
+                .map(|(ba, bb)| self.blocks[ba].size * self.blocks[bb].size * m)
+                .sum();
+            // Sparse scattering costs ≈ 30 dense product flops per entry (measured on lily and the test set).
+            if 32 * sparse_work < dense_work {
+                for i in 0..m {
+                    if w[i] == 0.0 {
+                        continue;
+                    }
+                    nzs.clear();
+                    for (a, &ba) in rb.blocks.iter().enumerate() {
+                        let sz = self.blocks[ba].size;
+                        for (c, &v) in jac[a][i * sz..(i + 1) * sz].iter().enumerate() {
+                            if v != 0.0 {
+                                nzs.push((a, c, v));
+                            }
+                        }
+                    }
+                    for &(a, r, va) in &nzs {
+                        let ba = rb.blocks[a];
+                        let wv = w[i] * va;
+                        for &(b, cc, vb) in &nzs {
+                            let Some(st) = starts[a][b] else { continue };
+                            let bb = rb.blocks[b];
+                            let first = if ba == bb {
+                                if r < cc {
+                                    continue;
+                                }
+                                cc
+                            } else {
+                                0
+                            };
+                            h[st[cc] + r - first] += wv * vb;
+                        }
+                    }
+                }
+                continue;
+            }
+            for (a, &ba) in rb.blocks.iter().enumerate() {
+                let pa = &self.blocks[ba];
+                let ja = &jac[a];
                 // H_ab += J_aᵀ diag(w) J_b, by a dense product, scattered into the lower triangle.
                 for (b, &bb) in rb.blocks.iter().enumerate() {
                     if ba < bb {
@@ -731,14 +854,10 @@ impl Problem {
                         1.0,
                         Par::Seq,
                     );
-                    let starts = &pat.start[bb]
-                        .iter()
-                        .find(|(i, _)| *i == ba)
-                        .expect("pattern covers every pair")
-                        .1;
+                    let st = starts[a][b].expect("a ≥ b");
                     for cc in 0..pb.size {
                         let first = if ba == bb { cc } else { 0 };
-                        let dst = &mut h[starts[cc]..starts[cc] + pa.size - first];
+                        let dst = &mut h[st[cc]..st[cc] + pa.size - first];
                         for (d, v) in dst
                             .iter_mut()
                             .zip(&prod[cc * pa.size + first..(cc + 1) * pa.size])
@@ -790,21 +909,56 @@ struct Pattern {
     start: Vec<Vec<(usize, Vec<usize>)>>,
 }
 
+/// The pattern's transpose (the upper triangle in CSC): column pointers and row indices, rows sorted.
+fn transpose_pattern(pat: &Pattern, n: usize) -> (Vec<usize>, Vec<usize>) {
+    let mut count = vec![0usize; n + 1];
+    for &i in &pat.row_idx {
+        count[i + 1] += 1;
+    }
+    for k in 0..n {
+        count[k + 1] += count[k];
+    }
+    let mut next = count.clone();
+    let mut rows = vec![0usize; pat.row_idx.len()];
+    for j in 0..n {
+        for &i in &pat.row_idx[pat.col_ptr[j]..pat.col_ptr[j + 1]] {
+            rows[next[i]] = j;
+            next[i] += 1;
+        }
+    }
+    (count, rows)
+}
+
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
+/// y = H x for the lower triangle H in pattern order (each column's first entry is its diagonal, and
+/// its rows come in contiguous runs, one per row block: axpy and dot products over slices).
 fn sym_lower_matvec(pat: &Pattern, h: &[f64], x: &[f64]) -> Vec<f64> {
     let n = x.len();
     let mut y = vec![0.0; n];
     for j in 0..n {
         let (lo, hi) = (pat.col_ptr[j], pat.col_ptr[j + 1]);
-        for (hv, &i) in h[lo..hi].iter().zip(&pat.row_idx[lo..hi]) {
-            y[i] += hv * x[j];
-            if i != j {
-                y[j] += hv * x[i];
+        let xj = x[j];
+        let mut acc = h[lo] * xj;
+        let mut k = lo + 1;
+        while k < hi {
+            // One run of consecutive rows.
+            let r0 = pat.row_idx[k];
+            let mut len = 1;
+            while k + len < hi && pat.row_idx[k + len] == r0 + len {
+                len += 1;
             }
+            let vals = &h[k..k + len];
+            let xs = &x[r0..r0 + len];
+            for ((yv, &v), &xv) in y[r0..r0 + len].iter_mut().zip(vals).zip(xs) {
+                *yv += v * xj;
+                acc += v * xv;
+            }
+            k += len;
         }
+        y[j] += acc;
     }
     y
 }
