@@ -40,8 +40,9 @@ struct Args {
     /// Weight of the motion prior (the paper's: 1).
     #[arg(long, default_value_t = 1.0)]
     motion_weight: f64,
-    /// Maximum solver iterations.
-    #[arg(long, default_value_t = 100)]
+    /// Maximum solver iterations (default: acinonyx_fte::MONOCULAR_MAX_ITERATIONS, as `reconstruct`
+    /// with one camera).
+    #[arg(long, default_value_t = acinonyx_fte::MONOCULAR_MAX_ITERATIONS)]
     max_iterations: usize,
     /// Solver relative function tolerance (default: acinonyx_fte::Options' default).
     #[arg(long)]

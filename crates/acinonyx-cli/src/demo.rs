@@ -231,7 +231,7 @@ pub fn run(a: &DemoArgs) -> Result<()> {
             method,
             fps: None,
             likelihood: 0.5,
-            max_iterations: 100,
+            max_iterations: None,
             outlier_px: None,
             side_slip: acinonyx_fte::DEFAULT_SIDE_SLIP_SIGMA,
             init_states: None,

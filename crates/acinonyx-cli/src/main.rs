@@ -100,9 +100,10 @@ struct ReconstructArgs {
     /// DeepLabCut likelihood threshold: points at or below it are ignored (points without likelihood are kept).
     #[arg(long, default_value_t = 0.5)]
     likelihood: f64,
-    /// Maximum solver iterations.
-    #[arg(long, default_value_t = 100)]
-    max_iterations: usize,
+    /// Maximum solver iterations (default: 100 with several cameras; 25 with one, where the objective
+    /// keeps creeping down along the poorly seen depth long after the pose has settled).
+    #[arg(long)]
+    max_iterations: Option<usize>,
     /// For points without a likelihood: after a first solve, drop those reprojecting farther than this
     /// (px) and solve again.
     #[arg(long)]
@@ -210,7 +211,11 @@ fn reconstruct(a: &ReconstructArgs) -> Result<Reconstruction> {
         monocular_side_slip: (a.side_slip > 0.0).then_some(a.side_slip),
         ..Default::default()
     };
-    options.solver.max_iterations = a.max_iterations;
+    options.solver.max_iterations = a.max_iterations.unwrap_or(if input.cameras.len() == 1 {
+        acinonyx_fte::MONOCULAR_MAX_ITERATIONS
+    } else {
+        options.solver.max_iterations
+    });
     let load_seconds = t0.elapsed().as_secs_f64();
 
     let (positions, q, mut summary) = match a.method {
@@ -222,7 +227,7 @@ fn reconstruct(a: &ReconstructArgs) -> Result<Reconstruction> {
             (tri, None, s)
         }
         Method::Fte => {
-            let pb = progress(a.max_iterations);
+            let pb = progress(options.solver.max_iterations);
             let (q0, init_summary) = match &a.init_states {
                 Some(p) => (read_states(p, &skeleton, &frames)?, None),
                 None => acinonyx_fte::initialise(&input, &options)?,

@@ -87,3 +87,126 @@ fn multiview_testset_trial_is_within_20_mm() {
     );
     std::fs::remove_dir_all(&out).ok();
 }
+
+const DEV_TRIALS: [&str; 4] = [
+    "2017_08_29_top_jules_run1_1",
+    "2017_09_02_top_phantom_run1_2",
+    "2019_03_07_phantom_run",
+    "2019_03_09_jules_flick1",
+];
+
+/// Mean (MPE, MPJPE, CVE) of a paper method over the dev trials, from paper_metrics_dev_trials.csv.
+fn paper_means(method: &str) -> [f64; 3] {
+    let text =
+        std::fs::read_to_string(data().join("testset/paper_metrics_dev_trials.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    let (cm, c1, c2, c3) = (
+        col("method"),
+        col("mpe_mm"),
+        col("mpjpe_mm"),
+        col("cve_mps"),
+    );
+    let rows: Vec<Vec<&str>> = lines
+        .map(|l| l.split(',').collect::<Vec<_>>())
+        .filter(|f| f[cm] == method)
+        .collect();
+    assert_eq!(rows.len(), 4, "{method}: four dev trials");
+    [c1, c2, c3].map(|c| {
+        rows.iter()
+            .map(|f| f[c].parse::<f64>().unwrap())
+            .sum::<f64>()
+            / 4.0
+    })
+}
+
+/// Monocular reconstructions of the dev trials on each trial's paper camera (extra args appended);
+/// mean (MPE, MPJPE, CVE) against the multi-view ground truth.
+fn monocular_means(tag: &str, extra: &[&str]) -> [f64; 3] {
+    let mut sum = [0.0; 3];
+    for t in DEV_TRIALS {
+        let trial = data().join("testset").join(t);
+        let meta: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(trial.join("metadata.json")).unwrap())
+                .unwrap();
+        let cam = meta["monocular_camera"].as_str().unwrap();
+        let out =
+            std::env::temp_dir().join(format!("acinonyx-real-{tag}-{t}-{}", std::process::id()));
+        let mut args = vec![
+            "reconstruct",
+            trial.to_str().unwrap(),
+            "--cameras",
+            cam,
+            "--out",
+            out.to_str().unwrap(),
+            "--no-plots",
+        ];
+        args.extend_from_slice(extra);
+        run(&args);
+        let reference = trial.join("reference/gt_multiview.json");
+        let m: serde_json::Value = serde_json::from_str(&run(&[
+            "evaluate",
+            "--reference",
+            reference.to_str().unwrap(),
+            "--estimate",
+            out.to_str().unwrap(),
+            "--json",
+        ]))
+        .unwrap();
+        for (s, k) in sum.iter_mut().zip(["mpe_mm", "mpjpe_mm", "cve_mps"]) {
+            *s += m[k].as_f64().unwrap() / 4.0;
+        }
+        std::fs::remove_dir_all(&out).ok();
+    }
+    sum
+}
+
+#[test]
+#[ignore = "real data: needs ../shared/data"]
+fn monocular_without_priors_beats_the_papers_default_method() {
+    let ours = monocular_means("mono", &[]);
+    let paper = paper_means("mono_default");
+    eprintln!("monocular, no priors: ours {ours:?}, paper default {paper:?}");
+    assert!(
+        ours[0] < paper[0],
+        "mean MPE {} ≥ paper {}",
+        ours[0],
+        paper[0]
+    );
+    assert!(
+        ours[1] < paper[1],
+        "mean MPJPE {} ≥ paper {}",
+        ours[1],
+        paper[1]
+    );
+}
+
+#[test]
+#[ignore = "real data: needs ../shared/data"]
+fn monocular_with_a_trained_prior_beats_the_papers_data_driven_method() {
+    let prior =
+        std::env::temp_dir().join(format!("acinonyx-real-prior-{}.json", std::process::id()));
+    let dataset = data().join("priors/dataset_full_pose.csv");
+    run(&[
+        "prior",
+        "train",
+        "--data",
+        dataset.to_str().unwrap(),
+        "--out",
+        prior.to_str().unwrap(),
+    ]);
+    let ours = monocular_means("monoprior", &["--prior", prior.to_str().unwrap()]);
+    let paper = paper_means("mono_data_driven");
+    eprintln!("monocular with prior: ours {ours:?}, paper data-driven {paper:?}");
+    for (k, name) in ["MPE", "MPJPE", "CVE"].iter().enumerate() {
+        assert!(
+            ours[k] < paper[k],
+            "mean {name} {} ≥ paper {}",
+            ours[k],
+            paper[k]
+        );
+    }
+    assert!(ours[1] <= 65.0, "mean MPJPE {} > 65 mm", ours[1]);
+    std::fs::remove_file(&prior).ok();
+}

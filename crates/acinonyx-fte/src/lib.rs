@@ -83,6 +83,11 @@ impl Default for Options {
     }
 }
 
+/// Default iteration budget of a monocular main solve: on the test set's four dev trials the metrics
+/// settle by then (25 iterations: mean MPE/MPJPE 188/87 mm without priors, 148/63 mm with; 40: 184/85 and
+/// 148/63), while the objective keeps creeping down along the poorly seen depth.
+pub const MONOCULAR_MAX_ITERATIONS: usize = 25;
+
 /// Default σ of the monocular no-side-slip term (m/s). In the test set's multi-view reconstructions the
 /// trunk's horizontal velocity deviates from its heading by 5° (sd) at 6–13 m/s, i.e. about 0.5–1 m/s.
 pub const DEFAULT_SIDE_SLIP_SIGMA: f64 = 1.0;

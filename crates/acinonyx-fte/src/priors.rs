@@ -193,6 +193,9 @@ impl CostFunction for MotionPriorBlock {
     fn num_residuals(&self) -> usize {
         N_COORDS
     }
+    fn is_linear(&self) -> bool {
+        true
+    }
     fn evaluate(&self, params: &[&[f64]], r: &mut [f64], jac: Option<&mut [Vec<f64>]>) -> bool {
         let m = &self.motion;
         let win = m.window();

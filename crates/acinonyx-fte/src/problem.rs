@@ -120,6 +120,9 @@ impl CostFunction for ConstantAcceleration {
     fn num_residuals(&self) -> usize {
         self.rows.len()
     }
+    fn is_linear(&self) -> bool {
+        true
+    }
     fn evaluate(&self, params: &[&[f64]], r: &mut [f64], jac: Option<&mut [Vec<f64>]>) -> bool {
         let p = params[0].len();
         for (i, row) in self.rows.iter().enumerate() {

@@ -5,7 +5,8 @@
 
 use acinonyx_camera::{Camera, ModelHint};
 use acinonyx_fte::problem::{
-    ConstantAcceleration, FrameMeasurements, MarkerTargets, Obs, SideSlip, BEHIND_CAMERA_RESIDUAL,
+    ConstantAcceleration, FrameMeasurements, MarkerTargets, Obs, RigidSideSlip, RigidTrunk,
+    SideSlip, BEHIND_CAMERA_RESIDUAL,
 };
 use acinonyx_model::{acinoset, cheetah24, Skeleton};
 use acinonyx_solver::{check_jacobians, CostFunction};
@@ -250,6 +251,64 @@ fn side_slip_both_skeletons() {
                 sk.name()
             );
         }
+    }
+}
+
+#[test]
+fn rigid_trunk_and_rigid_side_slip() {
+    let mut rng = StdRng::seed_from_u64(43);
+    let offsets: Arc<Vec<[f64; 3]>> = Arc::new(
+        (0..7)
+            .map(|_| [0, 1, 2].map(|_| rng.random_range(-0.4..0.4)))
+            .collect(),
+    );
+    for lens in [Lens::Fisheye, Lens::RadTan] {
+        let cams = cameras(lens);
+        for trial in 0..3 {
+            let x = [
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(0.3..0.7),
+                rng.random_range(-PI..PI),
+            ];
+            let cam = cams[trial % cams.len()].clone();
+            let ext = *cam.extrinsics_at(0).unwrap();
+            let obs: Vec<Obs> = (0..7)
+                .map(|l| {
+                    let v = offsets[l];
+                    let w = [x[0] + v[0] + 0.02, x[1] + v[1], x[2] + v[2] - 0.01];
+                    Obs {
+                        camera: 0,
+                        marker: l,
+                        uv: cam.project(&ext, w).unwrap(),
+                        weight: 0.5,
+                    }
+                })
+                .collect();
+            let cost = RigidTrunk {
+                camera: cam,
+                extrinsics: ext,
+                offsets: offsets.clone(),
+                obs,
+            };
+            let err = check_jacobians(&cost, &[&x], STEP);
+            assert!(
+                err < TOL,
+                "rigid trunk {lens:?} {trial}: relative error {err:e}"
+            );
+        }
+    }
+    for trial in 0..4 {
+        let xs: Vec<Vec<f64>> = (0..3)
+            .map(|_| (0..4).map(|_| rng.random_range(-2.0..2.0)).collect())
+            .collect();
+        let refs: Vec<&[f64]> = xs.iter().map(|v| v.as_slice()).collect();
+        let cost = RigidSideSlip {
+            fps: 90.0,
+            sigma: 0.7,
+        };
+        let err = check_jacobians(&cost, &refs, STEP);
+        assert!(err < TOL, "rigid side slip {trial}: relative error {err:e}");
     }
 }
 

@@ -44,6 +44,12 @@ pub trait CostFunction: Send + Sync {
     fn reported_cost(&self, _params: &[&[f64]]) -> Option<f64> {
         None
     }
+    /// Whether the residuals are affine in the parameters (constant Jacobian, e.g. a finite-difference
+    /// motion model). Without a loss function such a block's Gauss–Newton term JᵀJ never changes, and
+    /// the solver assembles it once per solve instead of every iteration.
+    fn is_linear(&self) -> bool {
+        false
+    }
 }
 
 /// Value of a loss at `s = r²`.
@@ -296,8 +302,8 @@ impl Problem {
         }
     }
 
-    /// Number of threads that evaluate residual blocks (default: available cores, at most 8). Results do
-    /// not depend on it.
+    /// Parallel evaluation of residual blocks: 1 = sequential, more = on rayon's thread pool (sized by
+    /// `RAYON_NUM_THREADS`, default: the cores). Results do not depend on it.
     pub fn set_threads(&mut self, threads: usize) {
         self.threads = threads.max(1);
     }
@@ -502,17 +508,22 @@ impl Problem {
                 Default::default(),
             )
             .expect("symbolic Cholesky of a valid pattern");
-            let amd = factorize_symbolic_cholesky(
-                symbolic.as_ref(),
-                Side::Lower,
-                SymmetricOrdering::Amd,
-                Default::default(),
-            )
-            .expect("symbolic Cholesky of a valid pattern");
-            if nat.len_val() as f64 <= 1.5 * amd.len_val() as f64 {
+            // Natural order fills (almost) nothing: no need to compare with AMD.
+            if nat.len_val() as f64 <= 1.2 * nnz as f64 {
                 nat
             } else {
-                amd
+                let amd = factorize_symbolic_cholesky(
+                    symbolic.as_ref(),
+                    Side::Lower,
+                    SymmetricOrdering::Amd,
+                    Default::default(),
+                )
+                .expect("symbolic Cholesky of a valid pattern");
+                if nat.len_val() as f64 <= 1.5 * amd.len_val() as f64 {
+                    nat
+                } else {
+                    amd
+                }
             }
         };
         let mut l_values = vec![0.0; sym_llt.len_val()];
@@ -522,6 +533,13 @@ impl Problem {
         ]));
         let mut h = vec![0.0; nnz];
         let mut g = vec![0.0; n];
+        // JᵀJ of the constant blocks, assembled once.
+        let mut h_const = vec![0.0; nnz];
+        self.linearise(&pat, &mut h_const, &mut g, None);
+        let b_const: Vec<f64> = {
+            let hx = sym_lower_matvec(&pat, &h_const, &self.x);
+            g.iter().zip(&hx).map(|(a, b)| a - b).collect()
+        };
         let mut lambda = opts.initial_damping;
         let mut nu = 2.0f64;
         let mut need_linearise = true;
@@ -535,7 +553,7 @@ impl Problem {
         for it in 0..opts.max_iterations {
             summary.iterations = it + 1;
             if need_linearise {
-                self.linearise(&pat, &mut h, &mut g);
+                self.linearise(&pat, &mut h, &mut g, Some((&h_const, &b_const)));
                 need_linearise = false;
                 // Active set: at a bound with the gradient pushing outwards.
                 for k in 0..n {
@@ -686,11 +704,37 @@ impl Problem {
     }
 
     /// Gradient g and Gauss–Newton matrix H (lower triangle, pattern order) at the current point.
-    fn linearise(&self, pat: &Pattern, h: &mut [f64], g: &mut [f64]) {
-        h.fill(0.0);
-        g.fill(0.0);
+    ///
+    /// `constant`: the part of the constant blocks (linear, no loss; see [`CostFunction::is_linear`]),
+    /// which are then not evaluated at all: their H_c = Σ 2JᵀJ, which H starts from, and b_c, with their
+    /// gradient 2Jᵀr = H_c·x + b_c because r = J·x + r₀. None: assemble the constant blocks only (once
+    /// per solve, to compute H_c and their gradient at the current point).
+    fn linearise(
+        &self,
+        pat: &Pattern,
+        h: &mut [f64],
+        g: &mut [f64],
+        constant: Option<(&[f64], &[f64])>,
+    ) {
+        match constant {
+            Some((hc, bc)) => {
+                h.copy_from_slice(hc);
+                let hx = sym_lower_matvec(pat, hc, &self.x);
+                for ((gv, a), b) in g.iter_mut().zip(&hx).zip(bc) {
+                    *gv = a + b;
+                }
+            }
+            None => {
+                h.fill(0.0);
+                g.fill(0.0);
+            }
+        }
+        let is_constant = |rb: &ResidualBlock| rb.loss.is_none() && rb.cost.is_linear();
         let evaluated = par_map(self.residuals.len(), self.threads, |k| {
             let rb = &self.residuals[k];
+            if constant.is_none() != is_constant(rb) {
+                return None;
+            }
             let m = rb.cost.num_residuals();
             let p = self.params_of(&self.x, rb);
             let mut r = vec![0.0; m];
@@ -710,7 +754,7 @@ impl Problem {
         let mut nzs: Vec<(usize, usize, f64)> = Vec::new();
         for (rb, ev) in self.residuals.iter().zip(evaluated) {
             let Some((r, jac)) = ev else {
-                continue; // cannot happen at an accepted point; skip defensively
+                continue; // skipped (see `constant`), or outside the domain: not at an accepted point
             };
             let m = r.len();
             // Per residual: gradient weight 2ρ′ and curvature weight 2w.
@@ -871,30 +915,15 @@ impl Problem {
     }
 }
 
-/// Run `f` on every residual block, in parallel over up to `threads` threads, returning results in block
-/// order (so everything downstream is summed in a fixed order and stays bit-identical).
+/// Run `f` on every residual block, in parallel on rayon's pool when `threads` > 1, returning results
+/// in block order (so everything downstream is summed in a fixed order and stays bit-identical).
 fn par_map<T: Send>(n: usize, threads: usize, f: impl Fn(usize) -> T + Sync) -> Vec<T> {
-    let threads = threads.clamp(1, n.max(1));
-    if threads == 1 {
+    use rayon::prelude::*;
+    if threads <= 1 || n < 2 {
         return (0..n).map(f).collect();
     }
-    let chunk = n.div_ceil(threads);
     let f = &f;
-    std::thread::scope(|s| {
-        let handles: Vec<_> = (0..threads)
-            .map(|t| {
-                s.spawn(move || {
-                    (t * chunk..((t + 1) * chunk).min(n))
-                        .map(f)
-                        .collect::<Vec<T>>()
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .flat_map(|h| h.join().expect("residual evaluation thread panicked"))
-            .collect()
-    })
+    (0..n).into_par_iter().map(f).collect()
 }
 
 fn default_threads() -> usize {
@@ -1071,6 +1100,76 @@ mod tests {
             let fds = (l.evaluate(e * e + h).rho - l.evaluate(e * e - h).rho) / (2.0 * h);
             assert!((fds - v.d_rho).abs() < 1e-6);
             assert!(v.weight >= 0.0);
+        }
+    }
+
+    /// A chain of blocks tied by second differences r = (x₀ − 2x₁ + x₂)·c + offset: linear, declared
+    /// so or not.
+    struct SecondDiff {
+        linear: bool,
+        offset: f64,
+    }
+    impl CostFunction for SecondDiff {
+        fn num_residuals(&self) -> usize {
+            2
+        }
+        fn evaluate(&self, p: &[&[f64]], r: &mut [f64], j: Option<&mut [Vec<f64>]>) -> bool {
+            let c = [1.0, -2.0, 1.0];
+            for k in 0..2 {
+                r[k] = (0..3).map(|b| c[b] * p[b][k]).sum::<f64>() * 3.0 + self.offset;
+            }
+            if let Some(j) = j {
+                for (b, jb) in j.iter_mut().enumerate() {
+                    jb.fill(0.0);
+                    jb[0] = 3.0 * c[b];
+                    jb[3] = 3.0 * c[b];
+                }
+            }
+            true
+        }
+        fn is_linear(&self) -> bool {
+            self.linear
+        }
+    }
+
+    #[test]
+    fn constant_blocks_assembled_once_give_the_same_solution() {
+        // Nonlinear data terms (Rosenbrock-like, on a robust loss) plus linear smoothing blocks: the
+        // solution must not depend on whether the smoothing blocks declare themselves linear.
+        let solve = |linear: bool| {
+            let mut p = Problem::new();
+            let blocks: Vec<usize> = (0..8)
+                .map(|i| p.add_parameter_block(&[0.1 * i as f64, -0.2]))
+                .collect();
+            for (i, &b) in blocks.iter().enumerate() {
+                let t = vec![(i as f64 * 0.7).sin(), (i as f64 * 0.3).cos()];
+                p.add_residual_block(
+                    "data",
+                    Box::new(Target(t)),
+                    Some(Arc::new(CauchyLoss { scale: 0.5 })),
+                    &[b],
+                );
+            }
+            for w in blocks.windows(3) {
+                p.add_residual_block(
+                    "smooth",
+                    Box::new(SecondDiff {
+                        linear,
+                        offset: 0.05,
+                    }),
+                    None,
+                    w,
+                );
+            }
+            let s = p.solve(&SolverOptions::default());
+            (s, p.parameters().to_vec())
+        };
+        let (sa, xa) = solve(false);
+        let (sb, xb) = solve(true);
+        assert!(sa.final_cost < sa.initial_cost);
+        assert!((sa.final_cost - sb.final_cost).abs() < 1e-9 * sa.final_cost.max(1.0));
+        for (a, b) in xa.iter().zip(&xb) {
+            assert!((a - b).abs() < 1e-6, "{a} vs {b}");
         }
     }
 
