@@ -17,7 +17,9 @@
 //! factorisation runs per iteration. Bounds are handled inside the step by an active set (variables at a
 //! bound whose gradient points outwards are held) plus projection of the trial point onto the box; the
 //! step is accepted on the true objective (trust-region ratio), so the robust weights never make the
-//! solver accept an increase. Assembly is sequential and ordered, so results are bit-identical run to run.
+//! solver accept an increase. Residual blocks are evaluated in parallel (rayon) but assembled
+//! sequentially in block order, so results are bit-identical run to run. Linear blocks without a loss
+//! ([`CostFunction::is_linear`]) contribute a constant `JᵀJ`, assembled once per solve.
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, SymmetricOrdering};
@@ -533,12 +535,30 @@ impl Problem {
         ]));
         let mut h = vec![0.0; nnz];
         let mut g = vec![0.0; n];
-        // JᵀJ of the constant blocks, assembled once.
-        let mut h_const = vec![0.0; nnz];
-        self.linearise(&pat, &mut h_const, &mut g, None);
-        let b_const: Vec<f64> = {
-            let hx = sym_lower_matvec(&pat, &h_const, &self.x);
-            g.iter().zip(&hx).map(|(a, b)| a - b).collect()
+        // JᵀJ of the constant blocks, assembled once and kept as its non-zeros (a motion model on
+        // coordinates fills a small part of its block pairs).
+        let constant = {
+            let mut hc = vec![0.0; nnz];
+            self.linearise(&pat, &mut hc, &mut g, None);
+            let mut nz = vec![];
+            for j in 0..n {
+                let range = pat.col_ptr[j]..pat.col_ptr[j + 1];
+                for (v, (&x, &i)) in range
+                    .clone()
+                    .zip(hc[range.clone()].iter().zip(&pat.row_idx[range]))
+                {
+                    if x != 0.0 {
+                        nz.push((v, i, j, x));
+                    }
+                }
+            }
+            let mut c = ConstantPart {
+                nz,
+                b: vec![0.0; n],
+            };
+            let hx = c.times(&self.x);
+            c.b = g.iter().zip(&hx).map(|(a, b)| a - b).collect();
+            c
         };
         let mut lambda = opts.initial_damping;
         let mut nu = 2.0f64;
@@ -547,13 +567,20 @@ impl Problem {
         for (c, d) in diag_pos.iter_mut().enumerate() {
             *d = pat.col_ptr[c]; // the diagonal is the first row of each column (lower triangle)
         }
+        // Per variable: the positions where it is the row of an off-diagonal entry.
+        let mut row_pos: Vec<Vec<usize>> = vec![vec![]; n];
+        for j in 0..n {
+            for v in pat.col_ptr[j] + 1..pat.col_ptr[j + 1] {
+                row_pos[pat.row_idx[v]].push(v);
+            }
+        }
         let mut termination = Termination::MaxIterations;
         let mut hd = vec![0.0; nnz];
         let mut active = vec![false; n];
         for it in 0..opts.max_iterations {
             summary.iterations = it + 1;
             if need_linearise {
-                self.linearise(&pat, &mut h, &mut g, Some((&h_const, &b_const)));
+                self.linearise(&pat, &mut h, &mut g, Some(&constant));
                 need_linearise = false;
                 // Active set: at a bound with the gradient pushing outwards.
                 for k in 0..n {
@@ -580,16 +607,14 @@ impl Problem {
                 hd[diag_pos[k]] = d + lambda * d.max(1e-9);
             }
             let mut rhs: Vec<f64> = g.iter().map(|v| -v).collect();
-            for j in 0..n {
-                let (lo, hi) = (pat.col_ptr[j], pat.col_ptr[j + 1]);
-                for (v, &i) in hd[lo..hi].iter_mut().zip(&pat.row_idx[lo..hi]) {
-                    if active[i] || active[j] {
-                        *v = if i == j { 1.0 } else { 0.0 };
-                    }
+            // A variable held at its bound: its row and column become the identity's.
+            for k in (0..n).filter(|&k| active[k]) {
+                hd[pat.col_ptr[k]..pat.col_ptr[k + 1]].fill(0.0);
+                for &v in &row_pos[k] {
+                    hd[v] = 0.0;
                 }
-                if active[j] {
-                    rhs[j] = 0.0;
-                }
+                hd[diag_pos[k]] = 1.0;
+                rhs[k] = 0.0;
             }
             let mat = SparseColMatRef::new(symbolic.as_ref(), &hd);
             let step = match sym_llt.factorize_numeric_llt::<f64>(
@@ -714,13 +739,16 @@ impl Problem {
         pat: &Pattern,
         h: &mut [f64],
         g: &mut [f64],
-        constant: Option<(&[f64], &[f64])>,
+        constant: Option<&ConstantPart>,
     ) {
         match constant {
-            Some((hc, bc)) => {
-                h.copy_from_slice(hc);
-                let hx = sym_lower_matvec(pat, hc, &self.x);
-                for ((gv, a), b) in g.iter_mut().zip(&hx).zip(bc) {
+            Some(c) => {
+                h.fill(0.0);
+                for &(v, _, _, x) in &c.nz {
+                    h[v] = x;
+                }
+                let hx = c.times(&self.x);
+                for ((gv, a), b) in g.iter_mut().zip(&hx).zip(&c.b) {
                     *gv = a + b;
                 }
             }
@@ -930,6 +958,27 @@ fn default_threads() -> usize {
     std::thread::available_parallelism()
         .map_or(1, |n| n.get())
         .min(8)
+}
+
+/// The constant blocks' part of the normal equations: the non-zeros of H_c (pattern position, row,
+/// column, value; lower triangle) and b_c, so that their gradient is H_c·x + b_c.
+struct ConstantPart {
+    nz: Vec<(usize, usize, usize, f64)>,
+    b: Vec<f64>,
+}
+
+impl ConstantPart {
+    /// H_c·x (symmetric, from the lower triangle).
+    fn times(&self, x: &[f64]) -> Vec<f64> {
+        let mut y = vec![0.0; x.len()];
+        for &(_, i, j, v) in &self.nz {
+            y[i] += v * x[j];
+            if i != j {
+                y[j] += v * x[i];
+            }
+        }
+        y
+    }
 }
 
 struct Pattern {
