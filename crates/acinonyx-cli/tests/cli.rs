@@ -191,6 +191,25 @@ fn unknown_camera() {
 }
 
 #[test]
+fn negative_side_slip() {
+    let out = scratch("side-slip");
+    let e = fails(&[
+        "reconstruct",
+        &trial_dir(),
+        "--out",
+        out.to_str().unwrap(),
+        "--cameras",
+        "cam1",
+        "--side-slip=-1",
+    ]);
+    assert!(e.contains("--side-slip") && e.contains("-1"), "{e}");
+    assert!(
+        !out.join("positions.csv").exists(),
+        "no output on bad input"
+    );
+}
+
+#[test]
 fn demo_prints_the_error_table() {
     let (out, stdout) = demo();
     assert!(

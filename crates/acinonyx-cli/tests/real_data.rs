@@ -24,6 +24,20 @@ fn run(args: &[&str]) -> String {
     String::from_utf8(out.stdout).unwrap()
 }
 
+/// `acinonyx evaluate --json` of the reconstruction in `out` against the trial's multi-view reference.
+fn evaluate(trial: &std::path::Path, out: &std::path::Path) -> serde_json::Value {
+    let reference = trial.join("reference/gt_multiview.json");
+    serde_json::from_str(&run(&[
+        "evaluate",
+        "--reference",
+        reference.to_str().unwrap(),
+        "--estimate",
+        out.to_str().unwrap(),
+        "--json",
+    ]))
+    .unwrap()
+}
+
 fn summary(dir: &std::path::Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
 }
@@ -67,16 +81,7 @@ fn multiview_testset_trial_is_within_20_mm() {
         out.to_str().unwrap(),
         "--no-plots",
     ]);
-    let reference = trial.join("reference/gt_multiview.json");
-    let m: serde_json::Value = serde_json::from_str(&run(&[
-        "evaluate",
-        "--reference",
-        reference.to_str().unwrap(),
-        "--estimate",
-        out.to_str().unwrap(),
-        "--json",
-    ]))
-    .unwrap();
+    let m = evaluate(&trial, &out);
     let (mpe, mpjpe) = (
         m["mpe_mm"].as_f64().unwrap(),
         m["mpjpe_mm"].as_f64().unwrap(),
@@ -144,16 +149,7 @@ fn monocular_means(tag: &str, extra: &[&str]) -> [f64; 3] {
         ];
         args.extend_from_slice(extra);
         run(&args);
-        let reference = trial.join("reference/gt_multiview.json");
-        let m: serde_json::Value = serde_json::from_str(&run(&[
-            "evaluate",
-            "--reference",
-            reference.to_str().unwrap(),
-            "--estimate",
-            out.to_str().unwrap(),
-            "--json",
-        ]))
-        .unwrap();
+        let m = evaluate(&trial, &out);
         for (s, k) in sum.iter_mut().zip(["mpe_mm", "mpjpe_mm", "cve_mps"]) {
             *s += m[k].as_f64().unwrap() / 4.0;
         }

@@ -681,7 +681,7 @@ fn monocular_init(
         [v[0] / n, v[1] / n]
     };
     let along = h0.cos() * los[0] + h0.sin() * los[1];
-    let mut starts = vec![(h0, path.clone())];
+    let mut starts = vec![(h0, path)];
     if along.abs() > 10f64.to_radians().sin() {
         // Reflect the heading about the line of sight: the straight path through the middle frame's
         // point with the reflected direction and the same speed.

@@ -494,14 +494,15 @@ impl Problem {
         // beyond the band and spares faer a permutation of H on every refactorisation (its symbolic
         // analysis in natural order reads the upper triangle: the transposed pattern, same structure).
         // AMD is kept when it fills much less (blocks added out of order, global parameters).
+        // The transposed pattern (the upper triangle): column k lists the entries whose row is k.
+        let upper = transpose_pattern(&pat, n);
         let sym_llt = {
-            let upper = transpose_pattern(&pat, n);
             let natural = SymbolicSparseColMat::<usize>::new_checked(
                 n,
                 n,
-                upper.0.clone(),
+                upper.col_ptr.clone(),
                 None,
-                upper.1.clone(),
+                upper.row_idx.clone(),
             );
             let nat = factorize_symbolic_cholesky(
                 natural.as_ref(),
@@ -567,13 +568,6 @@ impl Problem {
         for (c, d) in diag_pos.iter_mut().enumerate() {
             *d = pat.col_ptr[c]; // the diagonal is the first row of each column (lower triangle)
         }
-        // Per variable: the positions where it is the row of an off-diagonal entry.
-        let mut row_pos: Vec<Vec<usize>> = vec![vec![]; n];
-        for j in 0..n {
-            for v in pat.col_ptr[j] + 1..pat.col_ptr[j + 1] {
-                row_pos[pat.row_idx[v]].push(v);
-            }
-        }
         let mut termination = Termination::MaxIterations;
         let mut hd = vec![0.0; nnz];
         let mut active = vec![false; n];
@@ -610,7 +604,7 @@ impl Problem {
             // A variable held at its bound: its row and column become the identity's.
             for k in (0..n).filter(|&k| active[k]) {
                 hd[pat.col_ptr[k]..pat.col_ptr[k + 1]].fill(0.0);
-                for &v in &row_pos[k] {
+                for &v in &upper.pos[upper.col_ptr[k]..upper.col_ptr[k + 1]] {
                     hd[v] = 0.0;
                 }
                 hd[diag_pos[k]] = 1.0;
@@ -987,8 +981,15 @@ struct Pattern {
     start: Vec<Vec<(usize, Vec<usize>)>>,
 }
 
-/// The pattern's transpose (the upper triangle in CSC): column pointers and row indices, rows sorted.
-fn transpose_pattern(pat: &Pattern, n: usize) -> (Vec<usize>, Vec<usize>) {
+/// The pattern's transpose (the upper triangle in CSC), rows sorted, with each entry's position in the
+/// lower triangle's value array.
+struct Transposed {
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    pos: Vec<usize>,
+}
+
+fn transpose_pattern(pat: &Pattern, n: usize) -> Transposed {
     let mut count = vec![0usize; n + 1];
     for &i in &pat.row_idx {
         count[i + 1] += 1;
@@ -998,13 +999,20 @@ fn transpose_pattern(pat: &Pattern, n: usize) -> (Vec<usize>, Vec<usize>) {
     }
     let mut next = count.clone();
     let mut rows = vec![0usize; pat.row_idx.len()];
+    let mut pos = vec![0usize; pat.row_idx.len()];
     for j in 0..n {
-        for &i in &pat.row_idx[pat.col_ptr[j]..pat.col_ptr[j + 1]] {
+        for v in pat.col_ptr[j]..pat.col_ptr[j + 1] {
+            let i = pat.row_idx[v];
             rows[next[i]] = j;
+            pos[next[i]] = v;
             next[i] += 1;
         }
     }
-    (count, rows)
+    Transposed {
+        col_ptr: count,
+        row_idx: rows,
+        pos,
+    }
 }
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
