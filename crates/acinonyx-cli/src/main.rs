@@ -297,6 +297,7 @@ fn reconstruct(a: &ReconstructArgs) -> Result<Reconstruction> {
                 "init_seconds": init_s,
                 "init_iterations": init_summary.as_ref().map(|x| x.iterations),
                 "solve_seconds": ts.elapsed().as_secs_f64(),
+                "solver_timing": s.timing,
                 "final_cost": s.final_cost,
                 "initial_cost": s.initial_cost,
                 "final_cost_per_term": s.term_costs.iter().map(|(k, v)| (k.clone(), json!(v))).collect::<serde_json::Map<_, _>>(),

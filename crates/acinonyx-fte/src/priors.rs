@@ -2,7 +2,7 @@
 //!
 //! * [`ExactPosePriorBlock`] (the default) — one per frame: the exact Gaussian-mixture negative
 //!   log-likelihood of the 22 pose coordinates `x[6..28]` in a least-squares form whose objective and
-//!   gradient equal the NLL's (responsibility-weighted whitened residuals plus a constant residual).
+//!   gradient equal the NLL's and whose curvature is the responsibility-weighted precision.
 //! * [`PosePriorBlock`] — the alternative: the solver sees the **max-mixture** least-squares surrogate
 //!   `min_j (c_j + ½‖U_j(x − μ_j)‖²)`, the component re-chosen at every evaluation, and reports the exact
 //!   NLL `−ln Σ_j w_j N(x; μ_j, Σ_j)` (log-sum-exp) as the term's cost. The surrogate is an upper bound
@@ -98,15 +98,17 @@ impl CostFunction for PosePriorBlock {
 /// gradient and Gauss–Newton curvature are those of the mixture (parameter block: one frame's 28
 /// coordinates).
 ///
-/// With the responsibilities `γ_j(x)` at the current point, the residuals are
-/// `r_j = √(w γ_j/2)·U_j(x[6..28] − μ_j)` for every component (22·K residuals) plus one constant-Jacobian
-/// residual `r_c = √(w (Σ_j γ_j c_j − H(γ) + K))`, `H` the entropy of γ and `K = −min_j c_j + ln K_comp`
-/// (so `r_c² ≥ 0`). Since `NLL = Σ_j γ_j (c_j + ½‖U_j(x − μ_j)‖²) − H(γ)`, `Σ r² = w·(NLL(x) + K)`
-/// exactly, and `2 Jᵀr = w Σ_j γ_j U_jᵀ U_j (x − μ_j) = w ∇NLL` exactly (γ enters only through the
-/// constant part, whose derivative the solver does not need because the remainder already carries the
-/// full gradient); the curvature `w Σ_j γ_j U_jᵀU_j` is positive definite. The per-residual Jacobians are
-/// therefore not those of each residual taken alone (a residual-wise finite-difference check does not
-/// apply; the tests check the objective and its gradient).
+/// With the responsibilities `γ_j(x)` at the current point, the Gauss–Newton curvature of `w·NLL` is
+/// `M = (w/2)·C`, `C = Σ_j γ_j Σ_j⁻¹ = L Lᵀ` (positive definite), and its gradient `w ∇NLL`. The block
+/// has 23 residuals: `r_a = √(w/2)·L⁻¹ ∇NLL` (22) with Jacobian `√(w/2)·Lᵀ` on `x[6..28]`, and one
+/// zero-Jacobian residual `r_c = √(w (NLL + K) − ‖r_a‖²)`, `K = −min_j c_j + ln K_comp`. Hence
+/// `Σ r² = w·(NLL(x) + K)` exactly, `2 Jᵀr = w ∇NLL` exactly and `2 JᵀJ = w C`. `r_c² ≥ 0`:
+/// `‖r_a‖² = (w/2) ∇NLLᵀ C⁻¹ ∇NLL ≤ (w/2) Σ_j γ_j ‖U_j(x − μ_j)‖²` (a projection of the stacked whitened
+/// residuals) and `NLL + K − ½ Σ_j γ_j ‖U_j(x − μ_j)‖² = K + Σ_j γ_j c_j − H(γ) ≥ 0`. It is the same
+/// model as the 22·K responsibility-weighted whitened residuals `√(w γ_j/2)·U_j(x − μ_j)` (same value,
+/// gradient and curvature) with a fifth of the rows to assemble. The per-residual Jacobians are not
+/// those of each residual taken alone (a residual-wise finite-difference check does not apply; the
+/// tests check the objective, its gradient and the curvature). Use it without a loss function.
 pub struct ExactPosePriorBlock {
     pose: Arc<PosePrior>,
     weight: f64,
@@ -135,35 +137,31 @@ impl ExactPosePriorBlock {
 
 impl CostFunction for ExactPosePriorBlock {
     fn num_residuals(&self) -> usize {
-        POSE_DIM * self.pose.n_components() + 1
+        POSE_DIM + 1
     }
     fn evaluate(&self, params: &[&[f64]], r: &mut [f64], jac: Option<&mut [Vec<f64>]>) -> bool {
         let x = PosePriorBlock::pose_of(params);
-        let k = self.pose.n_components();
-        let gamma = self.pose.responsibilities(&x);
-        let mut constant = self.offset;
-        for (j, &g) in gamma.iter().enumerate() {
-            constant += g * self.pose.component_constant(j);
-            if g > 0.0 {
-                constant += g * g.ln();
-            }
-            let s = (0.5 * self.weight * g).sqrt();
-            let w = self.pose.whitened_residual(j, &x);
-            for (ri, wi) in r[j * POSE_DIM..(j + 1) * POSE_DIM].iter_mut().zip(&w) {
-                *ri = s * wi;
+        let (nll, grad, chol) = self.pose.nll_grad_curvature(&x);
+        let s = (0.5 * self.weight).sqrt();
+        let total = self.weight * (nll + self.offset);
+        // r_a = s·L⁻¹ ∇NLL by forward substitution; no factor (an indefinite rounding): r_a = 0.
+        let mut ra = [0.0; POSE_DIM];
+        if let Some(l) = &chol {
+            for i in 0..POSE_DIM {
+                let acc: f64 = (0..i).map(|k| l[i][k] * ra[k]).sum();
+                ra[i] = (s * grad[i] - acc) / l[i][i];
             }
         }
-        r[k * POSE_DIM] = (self.weight * constant.max(0.0)).sqrt();
+        r[..POSE_DIM].copy_from_slice(&ra);
+        let sq: f64 = ra.iter().map(|v| v * v).sum();
+        r[POSE_DIM] = (total - sq).max(0.0).sqrt();
         if let Some(jac) = jac {
             let jb = &mut jac[0];
             jb.fill(0.0);
-            for (j, &g) in gamma.iter().enumerate() {
-                let s = (0.5 * self.weight * g).sqrt();
-                let u = self.pose.precision_cholesky(j);
+            if let Some(l) = &chol {
                 for a in 0..POSE_DIM {
-                    let row = (j * POSE_DIM + a) * N_COORDS + POSE_OFFSET;
                     for b in a..POSE_DIM {
-                        jb[row + b] = s * u[a][b];
+                        jb[a * N_COORDS + POSE_OFFSET + b] = s * l[b][a];
                     }
                 }
             }
@@ -436,6 +434,34 @@ mod tests {
                 "{sq} vs {nll}"
             );
             assert_eq!(block.reported_cost(&[&x]), Some(w * nll));
+            // 2 JᵀJ = w Σ_j γ_j Σ_j⁻¹ (Σ_j⁻¹ = U_jᵀ U_j), directly from the components.
+            let gamma = pose.responsibilities(&xp);
+            for a in 0..POSE_DIM {
+                for b in 0..POSE_DIM {
+                    let jtj: f64 = 2.0
+                        * (0..m)
+                            .map(|i| {
+                                jac[0][i * N_COORDS + POSE_OFFSET + a]
+                                    * jac[0][i * N_COORDS + POSE_OFFSET + b]
+                            })
+                            .sum::<f64>();
+                    let want: f64 = w
+                        * (0..gamma.len())
+                            .map(|j| {
+                                let u = pose.precision_cholesky(j);
+                                gamma[j] * (0..POSE_DIM).map(|i| u[i][a] * u[i][b]).sum::<f64>()
+                            })
+                            .sum::<f64>();
+                    assert!(
+                        (jtj - want).abs() < 1e-9 * want.abs().max(1.0),
+                        "curvature ({a}, {b}): {jtj} vs {want}"
+                    );
+                }
+            }
+            // The base pose has no curvature.
+            for c in 0..POSE_OFFSET {
+                assert!((0..m).all(|i| jac[0][i * N_COORDS + c] == 0.0));
+            }
             // 2 Jᵀ r = w ∇NLL, against the analytic gradient and central differences of the NLL.
             for c in 0..N_COORDS {
                 let g: f64 = 2.0 * (0..m).map(|i| jac[0][i * N_COORDS + c] * r[i]).sum::<f64>();
@@ -605,8 +631,8 @@ mod tests {
             max_iterations: 1,
             ..Default::default()
         });
-        // 6 exact pose blocks × (3·22 + 1) residuals + 4 motion blocks × 28.
-        assert_eq!(s.num_residuals, 6 * 67 + 4 * 28);
+        // 6 exact pose blocks × (22 + 1) residuals + 4 motion blocks × 28.
+        assert_eq!(s.num_residuals, 6 * 23 + 4 * 28);
         let reported: f64 = s.term_costs.iter().find(|t| t.0 == "pose_prior").unwrap().1;
         let exact: f64 = fp
             .blocks

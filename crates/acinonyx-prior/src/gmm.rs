@@ -50,6 +50,7 @@ pub struct GaussianMixture<const D: usize> {
     means: Vec<[f64; D]>,
     covariances: Vec<Mat<D>>,
     prec_chol: Vec<Mat<D>>,
+    precisions: Vec<Mat<D>>,
     constants: Vec<f64>,
 }
 
@@ -100,11 +101,25 @@ impl<const D: usize> GaussianMixture<D> {
                 -weights[j].ln() + 0.5 * (D as f64 * (2.0 * std::f64::consts::PI).ln() + log_det),
             );
         }
+        // Λ_j = U_jᵀ U_j.
+        let precisions = prec_chol
+            .iter()
+            .map(|u| {
+                let mut p = [[0.0; D]; D];
+                for (a, pa) in p.iter_mut().enumerate() {
+                    for (b, pab) in pa.iter_mut().enumerate() {
+                        *pab = (0..=a.min(b)).map(|i| u[i][a] * u[i][b]).sum();
+                    }
+                }
+                p
+            })
+            .collect();
         Ok(GaussianMixture {
             weights,
             means,
             covariances,
             prec_chol,
+            precisions,
             constants,
         })
     }
@@ -181,6 +196,39 @@ impl<const D: usize> GaussianMixture<D> {
             }
         }
         (-lse, g)
+    }
+
+    /// [`nll_and_grad`](Self::nll_and_grad) and the lower Cholesky factor `L` of the
+    /// responsibility-weighted precision `C = Σ_j γ_j Σ_j⁻¹ = L Lᵀ` — the Gauss–Newton curvature of the
+    /// NLL (positive definite: a convex combination of precisions); `None` for `L` if rounding made `C`
+    /// numerically indefinite.
+    pub fn nll_grad_curvature(&self, x: &[f64; D]) -> (f64, [f64; D], Option<[[f64; D]; D]>) {
+        let k = self.n_components();
+        let res: Vec<[f64; D]> = (0..k).map(|j| self.whitened_residual(j, x)).collect();
+        let a: Vec<f64> = (0..k)
+            .map(|j| -(self.constants[j] + 0.5 * res[j].iter().map(|v| v * v).sum::<f64>()))
+            .collect();
+        let lse = log_sum_exp(&a);
+        let (mut g, mut c) = ([0.0; D], [[0.0; D]; D]);
+        for j in 0..k {
+            let gamma = (a[j] - lse).exp();
+            if gamma == 0.0 {
+                continue;
+            }
+            let u = &self.prec_chol[j];
+            for (i, ri) in res[j].iter().enumerate() {
+                let s = gamma * ri;
+                for (gc, uc) in g.iter_mut().zip(&u[i]).skip(i) {
+                    *gc += s * uc;
+                }
+            }
+            for (ca, pa) in c.iter_mut().zip(&self.precisions[j]) {
+                for (cab, pab) in ca.iter_mut().zip(pa) {
+                    *cab += gamma * pab;
+                }
+            }
+        }
+        (-lse, g, cholesky_lower(&c))
     }
 
     /// Posterior responsibilities `γ_j(x)`, summing to 1.

@@ -286,8 +286,24 @@ pub struct Summary {
     pub num_residuals: usize,
     /// Non-zeros of the lower triangle of the normal matrix.
     pub normal_nonzeros: usize,
+    /// Where the time of `solve` went (as Ceres' summary reports it).
+    pub timing: Timing,
     /// Per-iteration log.
     pub log: Vec<IterationInfo>,
+}
+
+/// Wall time of the parts of a solve (s); the rest of [`Summary::seconds`] is the symbolic analysis
+/// and the step arithmetic.
+#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+pub struct Timing {
+    /// Residual-only evaluations (the cost at trial points).
+    pub residual_evaluation: f64,
+    /// Residual and Jacobian evaluation with the assembly of the gradient and JᵀJ.
+    pub jacobian_evaluation: f64,
+    /// Numeric Cholesky factorisations and triangular solves.
+    pub linear_solver: f64,
+    /// Numeric factorisations (one per iteration).
+    pub factorisations: usize,
 }
 
 impl Problem {
@@ -476,8 +492,10 @@ impl Problem {
             num_parameters: n,
             num_residuals,
             normal_nonzeros: nnz,
+            timing: Timing::default(),
             log: vec![],
         };
+        let mut timing = Timing::default();
         let Some((mut cost, _)) = self.evaluate_cost(&self.x) else {
             summary.seconds = t0.elapsed().as_secs_f64();
             return summary;
@@ -529,11 +547,14 @@ impl Problem {
                 }
             }
         };
-        let mut l_values = vec![0.0; sym_llt.len_val()];
-        let mut scratch = MemBuffer::new(StackReq::any_of(&[
-            sym_llt.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
-            sym_llt.solve_in_place_scratch::<f64>(1, Par::Seq),
-        ]));
+        let mut ws = StepWorkspace {
+            hd: vec![0.0; nnz],
+            l_values: vec![0.0; sym_llt.len_val()],
+            scratch: MemBuffer::new(StackReq::any_of(&[
+                sym_llt.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
+                sym_llt.solve_in_place_scratch::<f64>(1, Par::Seq),
+            ])),
+        };
         let mut h = vec![0.0; nnz];
         let mut g = vec![0.0; n];
         // JᵀJ of the constant blocks, assembled once and kept as its non-zeros (a motion model on
@@ -569,12 +590,13 @@ impl Problem {
             *d = pat.col_ptr[c]; // the diagonal is the first row of each column (lower triangle)
         }
         let mut termination = Termination::MaxIterations;
-        let mut hd = vec![0.0; nnz];
         let mut active = vec![false; n];
         for it in 0..opts.max_iterations {
             summary.iterations = it + 1;
             if need_linearise {
+                let tl = Instant::now();
                 self.linearise(&pat, &mut h, &mut g, Some(&constant));
+                timing.jacobian_evaluation += tl.elapsed().as_secs_f64();
                 need_linearise = false;
                 // Active set: at a bound with the gradient pushing outwards.
                 for k in 0..n {
@@ -595,45 +617,22 @@ impl Problem {
                 }
             }
             // Damped, active-set-reduced normal equations.
-            hd.copy_from_slice(&h);
-            for k in 0..n {
-                let d = h[diag_pos[k]];
-                hd[diag_pos[k]] = d + lambda * d.max(1e-9);
-            }
-            let mut rhs: Vec<f64> = g.iter().map(|v| -v).collect();
-            // A variable held at its bound: its row and column become the identity's.
-            for k in (0..n).filter(|&k| active[k]) {
-                hd[pat.col_ptr[k]..pat.col_ptr[k + 1]].fill(0.0);
-                for &v in &upper.pos[upper.col_ptr[k]..upper.col_ptr[k + 1]] {
-                    hd[v] = 0.0;
-                }
-                hd[diag_pos[k]] = 1.0;
-                rhs[k] = 0.0;
-            }
-            let mat = SparseColMatRef::new(symbolic.as_ref(), &hd);
-            let step = match sym_llt.factorize_numeric_llt::<f64>(
-                &mut l_values,
-                mat,
-                Side::Lower,
-                Default::default(),
-                Par::Seq,
-                MemStack::new(&mut scratch),
-                Default::default(),
-            ) {
-                Ok(llt) => {
-                    let mut d = rhs.clone();
-                    llt.solve_in_place_with_conj(
-                        Conj::No,
-                        MatMut::from_column_major_slice_mut(&mut d, n, 1),
-                        Par::Seq,
-                        MemStack::new(&mut scratch),
-                    );
-                    Some(d)
-                }
-                Err(_) => None,
+            let system = DampedSystem {
+                symbolic: &symbolic,
+                llt: &sym_llt,
+                pat: &pat,
+                upper: &upper,
+                diag_pos: &diag_pos,
+                h: &h,
+                g: &g,
+                active: &active,
             };
+            let tf = Instant::now();
+            timing.factorisations += 1;
+            let step = system.solve(&mut ws, lambda);
+            timing.linear_solver += tf.elapsed().as_secs_f64();
             let active_bounds = active.iter().filter(|&&a| a).count();
-            let Some(delta) = step.filter(|d| d.iter().all(|v| v.is_finite())) else {
+            let Some(delta) = step else {
                 lambda *= 10.0;
                 let info = IterationInfo {
                     iteration: it,
@@ -667,7 +666,9 @@ impl Problem {
                     .sum::<f64>();
                 0.5 * (lambda * dsd - dot(&g, &delta))
             };
+            let te = Instant::now();
             let new_cost = self.evaluate_cost(&trial).map(|c| c.0);
+            timing.residual_evaluation += te.elapsed().as_secs_f64();
             let accepted = match new_cost {
                 Some(c) if c < cost => {
                     let ratio = (cost - c) / predicted.max(1e-300);
@@ -718,6 +719,7 @@ impl Problem {
         summary.final_cost = final_cost;
         summary.term_costs = self.terms.iter().cloned().zip(terms).collect();
         summary.termination = termination;
+        summary.timing = timing;
         summary.seconds = t0.elapsed().as_secs_f64();
         summary
     }
@@ -952,6 +954,69 @@ fn default_threads() -> usize {
     std::thread::available_parallelism()
         .map_or(1, |n| n.get())
         .min(8)
+}
+
+/// Buffers of one damped solve: the damped matrix, the factor's values and faer's scratch.
+struct StepWorkspace {
+    hd: Vec<f64>,
+    l_values: Vec<f64>,
+    scratch: MemBuffer,
+}
+
+/// The Gauss–Newton system of one linearisation, to be damped and solved.
+struct DampedSystem<'a> {
+    symbolic: &'a SymbolicSparseColMat<usize>,
+    llt: &'a faer::sparse::linalg::cholesky::SymbolicCholesky<usize>,
+    pat: &'a Pattern,
+    upper: &'a Transposed,
+    diag_pos: &'a [usize],
+    h: &'a [f64],
+    g: &'a [f64],
+    active: &'a [bool],
+}
+
+impl DampedSystem<'_> {
+    /// The step of (H + λ·diag(H)) δ = −g with the held variables fixed; None if the factorisation
+    /// fails or the step is not finite.
+    fn solve(&self, ws: &mut StepWorkspace, lambda: f64) -> Option<Vec<f64>> {
+        let n = self.g.len();
+        let hd = &mut ws.hd;
+        hd.copy_from_slice(self.h);
+        for k in 0..n {
+            let d = self.h[self.diag_pos[k]];
+            hd[self.diag_pos[k]] = d + lambda * d.max(1e-9);
+        }
+        let mut rhs: Vec<f64> = self.g.iter().map(|v| -v).collect();
+        // A variable held at its bound: its row and column become the identity's.
+        for k in (0..n).filter(|&k| self.active[k]) {
+            hd[self.pat.col_ptr[k]..self.pat.col_ptr[k + 1]].fill(0.0);
+            for &v in &self.upper.pos[self.upper.col_ptr[k]..self.upper.col_ptr[k + 1]] {
+                hd[v] = 0.0;
+            }
+            hd[self.diag_pos[k]] = 1.0;
+            rhs[k] = 0.0;
+        }
+        let mat = SparseColMatRef::new(self.symbolic.as_ref(), hd);
+        let llt = self
+            .llt
+            .factorize_numeric_llt::<f64>(
+                &mut ws.l_values,
+                mat,
+                Side::Lower,
+                Default::default(),
+                Par::Seq,
+                MemStack::new(&mut ws.scratch),
+                Default::default(),
+            )
+            .ok()?;
+        llt.solve_in_place_with_conj(
+            Conj::No,
+            MatMut::from_column_major_slice_mut(&mut rhs, n, 1),
+            Par::Seq,
+            MemStack::new(&mut ws.scratch),
+        );
+        rhs.iter().all(|v| v.is_finite()).then_some(rhs)
+    }
 }
 
 /// The constant blocks' part of the normal equations: the non-zeros of H_c (pattern position, row,
