@@ -40,10 +40,15 @@ struct Args {
     /// Weight of the motion prior (the paper's: 1).
     #[arg(long, default_value_t = 1.0)]
     motion_weight: f64,
-    /// Maximum solver iterations (default: acinonyx_fte::MONOCULAR_MAX_ITERATIONS, as `reconstruct`
-    /// with one camera).
-    #[arg(long, default_value_t = acinonyx_fte::MONOCULAR_MAX_ITERATIONS)]
-    max_iterations: usize,
+    /// Maximum solver iterations (default as `reconstruct` with one camera:
+    /// acinonyx_fte::MONOCULAR_MAX_ITERATIONS, or priors::MONOCULAR_PRIOR_MAX_ITERATIONS with the pose
+    /// prior).
+    #[arg(long)]
+    max_iterations: Option<usize>,
+    /// Start the limbs at the zero pose also with the pose prior (default: in the prior's mode, as
+    /// `reconstruct` does; see priors::seed_pose).
+    #[arg(long)]
+    zero_pose_start: bool,
     /// Solver relative function tolerance (default: acinonyx_fte::Options' default).
     #[arg(long)]
     function_tolerance: Option<f64>,
@@ -127,13 +132,21 @@ struct Row {
 /// initialisation + build + solve.
 fn run(t: &Trial, prior: &Prior, terms: &PriorTerms, a: &Args) -> Result<(Trajectory, f64)> {
     let mut opts = Options::default();
-    opts.solver.max_iterations = a.max_iterations;
+    let seeded = terms.pose && !a.zero_pose_start;
+    opts.solver.max_iterations = a.max_iterations.unwrap_or(if seeded {
+        acinonyx_fte::priors::MONOCULAR_PRIOR_MAX_ITERATIONS
+    } else {
+        acinonyx_fte::MONOCULAR_MAX_ITERATIONS
+    });
     opts.monocular_side_slip = (a.side_slip > 0.0).then_some(a.side_slip);
     if let Some(tol) = a.function_tolerance {
         opts.solver.function_tolerance = tol;
     }
     let t0 = Instant::now();
-    let q0 = acinonyx_fte::initialise(&t.input, &opts)?.0;
+    let mut q0 = acinonyx_fte::initialise(&t.input, &opts)?.0;
+    if seeded {
+        acinonyx_fte::priors::seed_pose(&mut q0, &t.input.skeleton, prior)?;
+    }
     let mut fp = acinonyx_fte::build(&t.input, &opts, &q0)?;
     add_priors(&mut fp, &t.input.skeleton, prior, terms)?;
     let summary = fp.problem.solve(&opts.solver);

@@ -3,6 +3,9 @@
 mod demo;
 mod output;
 
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 use acinonyx_fte::{Input, Options};
 use acinonyx_model::Skeleton;
 use anyhow::{bail, Context, Result};
@@ -100,8 +103,9 @@ struct ReconstructArgs {
     /// DeepLabCut likelihood threshold: points at or below it are ignored (points without likelihood are kept).
     #[arg(long, default_value_t = 0.5)]
     likelihood: f64,
-    /// Maximum solver iterations (default: 100 with several cameras; 25 with one, where the objective
-    /// keeps creeping down along the poorly seen depth long after the pose has settled).
+    /// Maximum solver iterations (default: 100 with several cameras; with one, where the objective keeps
+    /// creeping down along the poorly seen depth long after the pose has settled, 25 — or 20 with the
+    /// pose prior, whose mode the limbs then start from).
     #[arg(long)]
     max_iterations: Option<usize>,
     /// For points without a likelihood: after a first solve, drop those reprojecting farther than this
@@ -211,7 +215,10 @@ fn reconstruct(a: &ReconstructArgs) -> Result<Reconstruction> {
         monocular_side_slip: (a.side_slip > 0.0).then_some(a.side_slip),
         ..Default::default()
     };
-    options.solver.max_iterations = a.max_iterations.unwrap_or(if input.cameras.len() == 1 {
+    let seeded = input.cameras.len() == 1 && a.prior.is_some() && !a.no_pose_prior;
+    options.solver.max_iterations = a.max_iterations.unwrap_or(if seeded {
+        acinonyx_fte::priors::MONOCULAR_PRIOR_MAX_ITERATIONS
+    } else if input.cameras.len() == 1 {
         acinonyx_fte::MONOCULAR_MAX_ITERATIONS
     } else {
         options.solver.max_iterations
@@ -251,6 +258,11 @@ fn reconstruct(a: &ReconstructArgs) -> Result<Reconstruction> {
                 }
                 Ok(())
             };
+            // One camera cannot place the limbs: start them in the pose prior's mode.
+            let mut q0 = q0;
+            if let Some(pr) = prior.as_ref().filter(|_| seeded && a.init_states.is_none()) {
+                acinonyx_fte::priors::seed_pose(&mut q0, &skeleton, pr)?;
+            }
             let mut fp = acinonyx_fte::build(&input, &options, &q0)?;
             add_priors(&mut fp)?;
             let ts = Instant::now();

@@ -263,16 +263,45 @@ impl Default for PriorTerms {
     }
 }
 
-/// Adds the prior terms to a built FTE problem (labels `"pose_prior"` and `"motion_prior"`).
-///
-/// `skeleton` is the problem's skeleton; it must have exactly the prior's 28 reduced coordinates in
-/// the prior's order (`cheetah-24`), else an error names the first difference.
-pub fn add_priors(
-    fp: &mut FteProblem,
-    skeleton: &Skeleton,
-    prior: &Prior,
-    terms: &PriorTerms,
-) -> Result<(), FteError> {
+/// Default iteration budget of a monocular main solve with the pose prior and the limbs started by
+/// [`seed_pose`] (without: [`crate::MONOCULAR_MAX_ITERATIONS`]). On the test set's four dev trials the
+/// means with both priors are 149.6 / 148.6 / 148.2 / 147.7 mm MPE at 18 / 20 / 22 / 25 iterations.
+pub const MONOCULAR_PRIOR_MAX_ITERATIONS: usize = 20;
+
+/// The coordinates [`seed_pose`] sets: neck, tail and legs (`x[9..28]`), which the monocular
+/// initialisation leaves at the zero pose. The trunk (`x[0..9]`: base pose and the front torso relative
+/// to it) stays as the initialisation placed it from the image.
+pub const SEEDED_COORDS: std::ops::Range<usize> = 9..N_COORDS;
+
+/// Starts every frame's neck, tail and legs ([`SEEDED_COORDS`]) at the mean of the pose prior's most
+/// probable component (largest mixture weight) instead of the zero pose — for a monocular
+/// reconstruction with the pose prior, whose initialisation cannot see the limbs. Started in the
+/// prior's mode the solve settles sooner (BENCHMARKS.md: on the test set's dev trials the metrics
+/// barely move between 18 and 25 iterations, while from the zero pose they still change by 15 mm MPE).
+/// The skeleton must have the prior's 28 coordinates, as for [`add_priors`].
+pub fn seed_pose(q: &mut [Vec<f64>], skeleton: &Skeleton, prior: &Prior) -> Result<(), FteError> {
+    check_coordinates(skeleton)?;
+    let w = prior.pose.weights();
+    let best = (0..w.len())
+        .max_by(|&a, &b| w[a].total_cmp(&w[b]))
+        .expect("a mixture has components");
+    let mean = &prior.pose.means()[best];
+    if let Some(qf) = q.iter().find(|qf| qf.len() != N_COORDS) {
+        return Err(FteError::Input(format!(
+            "seed_pose: a frame has {} coordinates, the prior {N_COORDS}",
+            qf.len()
+        )));
+    }
+    for qf in q.iter_mut() {
+        for c in SEEDED_COORDS {
+            qf[c] = mean[c - POSE_OFFSET];
+        }
+    }
+    Ok(())
+}
+
+/// Error unless the skeleton has exactly the prior's 28 reduced coordinates, in order.
+fn check_coordinates(skeleton: &Skeleton) -> Result<(), FteError> {
     let coord_names = skeleton.coord_names();
     if coord_names != COORD_NAMES.as_slice() {
         let first_diff = (0..coord_names.len().max(N_COORDS))
@@ -287,6 +316,20 @@ pub fn add_priors(
             COORD_NAMES.get(first_diff)
         )));
     }
+    Ok(())
+}
+
+/// Adds the prior terms to a built FTE problem (labels `"pose_prior"` and `"motion_prior"`).
+///
+/// `skeleton` is the problem's skeleton; it must have exactly the prior's 28 reduced coordinates in
+/// the prior's order (`cheetah-24`), else an error names the first difference.
+pub fn add_priors(
+    fp: &mut FteProblem,
+    skeleton: &Skeleton,
+    prior: &Prior,
+    terms: &PriorTerms,
+) -> Result<(), FteError> {
+    check_coordinates(skeleton)?;
     for (name, w) in [
         ("pose_weight", terms.pose_weight),
         ("motion_weight", terms.motion_weight),
@@ -609,6 +652,31 @@ mod tests {
             training,
             metrics,
         }
+    }
+
+    #[test]
+    fn seed_pose_starts_the_limbs_in_the_most_probable_component() {
+        let mut rng = Lcg(17);
+        let pr = prior(&mut rng);
+        let w = pr.pose.weights();
+        let best = (0..w.len()).fold(0, |b, j| if w[j] > w[b] { j } else { b });
+        let q0: Vec<Vec<f64>> = (0..3).map(|_| state(&mut rng)).collect();
+        let mut q = q0.clone();
+        let sk = acinonyx_model::cheetah24("jules");
+        seed_pose(&mut q, &sk, &pr).unwrap();
+        for (a, b) in q.iter().zip(&q0) {
+            // Base pose and front torso as initialised; neck, tail and legs at the component's mean.
+            assert_eq!(a[..SEEDED_COORDS.start], b[..SEEDED_COORDS.start]);
+            for c in SEEDED_COORDS {
+                assert_eq!(a[c], pr.pose.means()[best][c - POSE_OFFSET]);
+            }
+        }
+        // Another skeleton, or frames of the wrong length: an error, q untouched.
+        let mut q2 = q0.clone();
+        assert!(seed_pose(&mut q2, &acinonyx_model::acinoset(), &pr).is_err());
+        assert_eq!(q2, q0);
+        let mut short = vec![vec![0.0; 5]];
+        assert!(seed_pose(&mut short, &sk, &pr).is_err());
     }
 
     #[test]

@@ -292,10 +292,12 @@ pub struct Summary {
     pub log: Vec<IterationInfo>,
 }
 
-/// Wall time of the parts of a solve (s); the rest of [`Summary::seconds`] is the symbolic analysis
-/// and the step arithmetic.
+/// Wall time of the parts of a solve (s); the rest of `total` is the symbolic analysis, the constant
+/// blocks' assembly and the step arithmetic.
 #[derive(Clone, Copy, Debug, Default, serde::Serialize)]
 pub struct Timing {
+    /// The whole solve (= [`Summary::seconds`]).
+    pub total: f64,
     /// Residual-only evaluations (the cost at trial points).
     pub residual_evaluation: f64,
     /// Residual and Jacobian evaluation with the assembly of the gradient and JᵀJ.
@@ -719,8 +721,9 @@ impl Problem {
         summary.final_cost = final_cost;
         summary.term_costs = self.terms.iter().cloned().zip(terms).collect();
         summary.termination = termination;
-        summary.timing = timing;
         summary.seconds = t0.elapsed().as_secs_f64();
+        timing.total = summary.seconds;
+        summary.timing = timing;
         summary
     }
 
