@@ -243,17 +243,44 @@ pub fn run(a: &DemoArgs) -> Result<()> {
         let rec = reconstruct(&args)?;
         let est = acinonyx_eval::read_positions_csv(&a.out.join(tag).join("positions.csv"))?;
         let m = metrics(&reference, &est)?;
+        // Median 3-D error over the (frame, marker) pairs the method placed (same frames and marker
+        // order as the truth: both come from this skeleton and trial).
+        let mut d: Vec<f64> = est
+            .positions
+            .iter()
+            .zip(&truth)
+            .flat_map(|(e, t)| e.iter().zip(t))
+            .map(|(e, t)| {
+                1000.0
+                    * ((e[0] - t[0]).powi(2) + (e[1] - t[1]).powi(2) + (e[2] - t[2]).powi(2)).sqrt()
+            })
+            .filter(|v| v.is_finite())
+            .collect();
+        d.sort_by(f64::total_cmp);
+        let median = (!d.is_empty()).then(|| d[d.len() / 2]);
         rows.push((
             tag,
             m,
+            median,
             rec.summary["total_seconds"].as_f64().unwrap_or(f64::NAN),
         ));
     }
-    println!("\n| method | MPE (mm) | MPJPE (mm) | seconds |\n|---|---|---|---|");
-    for (tag, m, s) in &rows {
+    println!(
+        "\n| method | MPE (mm) | MPJPE (mm) | median error (mm) | seconds |\n|---|---|---|---|---|"
+    );
+    for (tag, m, median, s) in &rows {
         let f = |v: Option<f64>| v.map_or("n/a".into(), |v| format!("{v:.1}"));
-        println!("| {tag} | {} | {} | {s:.3} |", f(m.mpe_mm), f(m.mpjpe_mm));
+        println!(
+            "| {tag} | {} | {} | {} | {s:.3} |",
+            f(m.mpe_mm),
+            f(m.mpjpe_mm),
+            f(*median)
+        );
     }
+    println!(
+        "\ntri is AcinoSet's baseline: the mean of pairwise triangulations, without outlier rejection, so the \
+         confident outliers' far-off pairs dominate its mean errors; the median shows its typical error."
+    );
     println!("\nresults in {} (positions.csv, states.csv, summary.json, reprojection.svg, trajectory.svg)", a.out.display());
     Ok(())
 }
