@@ -460,10 +460,33 @@ impl Problem {
             }
             start[j] = per_row_block;
         }
+        // Per residual block, per block pair (a, b) with a ≥ b by block index: the entry of
+        // start[b] for row block a (looked up once here instead of at every linearisation).
+        let pair_start = self
+            .residuals
+            .iter()
+            .map(|rb| {
+                rb.blocks
+                    .iter()
+                    .flat_map(|&ba| {
+                        let start = &start;
+                        rb.blocks.iter().map(move |&bb| {
+                            (ba >= bb).then(|| {
+                                start[bb]
+                                    .iter()
+                                    .position(|(i, _)| *i == ba)
+                                    .expect("pattern covers every pair")
+                            })
+                        })
+                    })
+                    .collect()
+            })
+            .collect();
         Pattern {
             col_ptr,
             row_idx,
             start,
+            pair_start,
         }
     }
 
@@ -779,7 +802,7 @@ impl Problem {
         let mut wj: Vec<f64> = Vec::new();
         let mut prod: Vec<f64> = Vec::new();
         let mut nzs: Vec<(usize, usize, f64)> = Vec::new();
-        for (rb, ev) in self.residuals.iter().zip(evaluated) {
+        for (k, (rb, ev)) in self.residuals.iter().zip(evaluated).enumerate() {
             let Some((r, jac)) = ev else {
                 continue; // skipped (see `constant`), or outside the domain: not at an accepted point
             };
@@ -813,27 +836,12 @@ impl Problem {
                     }
                 }
             }
-            // Pattern positions of this block's block pairs (a ≥ b by block index): starts[a][b][cc] is
+            // Pattern positions of this block's block pairs (a ≥ b by block index): starts(a, b)[cc] is
             // where column cc of block b meets block a's first stored row.
-            let starts: Vec<Vec<Option<&[usize]>>> = rb
-                .blocks
-                .iter()
-                .map(|&ba| {
-                    rb.blocks
-                        .iter()
-                        .map(|&bb| {
-                            (ba >= bb).then(|| {
-                                pat.start[bb]
-                                    .iter()
-                                    .find(|(i, _)| *i == ba)
-                                    .expect("pattern covers every pair")
-                                    .1
-                                    .as_slice()
-                            })
-                        })
-                        .collect()
-                })
-                .collect();
+            let nbk = rb.blocks.len();
+            let starts = |a: usize, b: usize| -> Option<&[usize]> {
+                pat.pair_start[k][a * nbk + b].map(|i| pat.start[rb.blocks[b]][i].1.as_slice())
+            };
             // Sparse Jacobian rows (a motion model's rows touch a few coordinates of each frame, a marker
             // only its kinematic chain): H += w_i J_iᵀ J_i over the non-zeros of each row. Dense blocks:
             // J_aᵀ diag(w) J_b by matrix products.
@@ -879,7 +887,7 @@ impl Problem {
                         let ba = rb.blocks[a];
                         let wv = w[i] * va;
                         for &(b, cc, vb) in &nzs {
-                            let Some(st) = starts[a][b] else { continue };
+                            let Some(st) = starts(a, b) else { continue };
                             let bb = rb.blocks[b];
                             let first = if ba == bb {
                                 if r < cc {
@@ -925,7 +933,7 @@ impl Problem {
                         1.0,
                         Par::Seq,
                     );
-                    let st = starts[a][b].expect("a ≥ b");
+                    let st = starts(a, b).expect("a ≥ b");
                     for cc in 0..pb.size {
                         let first = if ba == bb { cc } else { 0 };
                         let dst = &mut h[st[cc]..st[cc] + pa.size - first];
@@ -1047,6 +1055,9 @@ struct Pattern {
     col_ptr: Vec<usize>,
     row_idx: Vec<usize>,
     start: Vec<Vec<(usize, Vec<usize>)>>,
+    /// Per residual block, row-major over its blocks' pairs (a, b): index into `start[b]` of row block
+    /// a, for a ≥ b.
+    pair_start: Vec<Vec<Option<usize>>>,
 }
 
 /// The pattern's transpose (the upper triangle in CSC), rows sorted, with each entry's position in the
