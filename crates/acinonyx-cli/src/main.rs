@@ -3,9 +3,6 @@
 mod demo;
 mod output;
 
-#[global_allocator]
-static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
-
 use acinonyx_fte::{Input, Options};
 use acinonyx_model::Skeleton;
 use anyhow::{bail, Context, Result};
