@@ -703,9 +703,18 @@ fn monocular_init(
     }
     // (objective, [x, y, z, ψ] per frame, path) of the best start.
     type Start = (f64, Vec<Vec<f64>>, Vec<[f64; 3]>);
+    // The starts are independent small solves: one per core, compared in their fixed order.
+    type Fit = Result<(f64, Vec<Vec<f64>>), FteError>;
+    let fits: Vec<Fit> = {
+        use rayon::prelude::*;
+        starts
+            .par_iter()
+            .map(|(h, pts)| rigid_trunk_fit(input, opts, zp, pts, *h))
+            .collect()
+    };
     let mut best: Option<Start> = None;
-    for (h, pts) in starts {
-        let (cost, x) = rigid_trunk_fit(input, opts, zp, &pts, h)?;
+    for ((_, pts), fit) in starts.into_iter().zip(fits) {
+        let (cost, x) = fit?;
         if best.as_ref().is_none_or(|b| cost < b.0) {
             best = Some((cost, x, pts));
         }
