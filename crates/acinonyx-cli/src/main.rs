@@ -212,7 +212,11 @@ fn reconstruct(a: &ReconstructArgs) -> Result<Reconstruction> {
         monocular_side_slip: (a.side_slip > 0.0).then_some(a.side_slip),
         ..Default::default()
     };
-    let seeded = input.cameras.len() == 1 && a.prior.is_some() && !a.no_pose_prior;
+    // One camera with the pose prior (and no warm start): the limbs start in the prior's mode.
+    let seeded = input.cameras.len() == 1
+        && a.prior.is_some()
+        && !a.no_pose_prior
+        && a.init_states.is_none();
     options.solver.max_iterations = a.max_iterations.unwrap_or(if seeded {
         acinonyx_fte::priors::MONOCULAR_PRIOR_MAX_ITERATIONS
     } else if input.cameras.len() == 1 {
@@ -257,7 +261,7 @@ fn reconstruct(a: &ReconstructArgs) -> Result<Reconstruction> {
             };
             // One camera cannot place the limbs: start them in the pose prior's mode.
             let mut q0 = q0;
-            if let Some(pr) = prior.as_ref().filter(|_| seeded && a.init_states.is_none()) {
+            if let Some(pr) = prior.as_ref().filter(|_| seeded) {
                 acinonyx_fte::priors::seed_pose(&mut q0, &skeleton, pr)?;
             }
             let mut fp = acinonyx_fte::build(&input, &options, &q0)?;
