@@ -1,8 +1,9 @@
-//! Times `markers_with_jacobian` (analytic) against the all-dual-number reference path for cheetah-24,
+//! Times `markers` (positions only) and `markers_with_jacobian` (analytic) against the all-dual-number
+//! reference path for cheetah-24,
 //! and `markers_subset_with_jacobian` for the trunk triple (neck_base, tail_base, spine) the side-slip
 //! residual needs.
 //!
-//! `cargo run --release -p acinonyx-model --example bench_jacobian [n_poses] [ad|analytic|trunk]`
+//! `cargo run --release -p acinonyx-model --example bench_jacobian [n_poses] [positions|ad|analytic|trunk]`
 
 use acinonyx_model::builtin;
 use std::time::Instant;
@@ -35,7 +36,12 @@ fn main() {
         .map(|m| sk.marker_index(m).expect("trunk marker"))
         .collect();
     type Path<'a> = Box<dyn Fn(&[f64], &mut [[f64; 3]], &mut [f64]) + 'a>;
-    let paths: [(&str, usize, Path); 3] = [
+    let paths: [(&str, usize, Path); 4] = [
+        (
+            "positions only",
+            l,
+            Box::new(|q, x, _| x.copy_from_slice(&sk.markers(q))),
+        ),
         (
             "dual-number ad (old)",
             l,
