@@ -114,7 +114,8 @@ struct ReconstructArgs {
     #[arg(long, default_value_t = acinonyx_fte::DEFAULT_SIDE_SLIP_SIGMA)]
     side_slip: f64,
     /// Data-driven prior file (`acinonyx prior train`): adds the GMM pose prior and the linear motion
-    /// prior (cheetah-24 skeleton).
+    /// prior (cheetah-24 skeleton). With one camera the limbs then start in the pose prior's most
+    /// probable pose.
     #[arg(long)]
     prior: Option<PathBuf>,
     /// With --prior: leave the pose prior out (ablation).
