@@ -300,3 +300,61 @@ fn reconstruct_help_mentions_cameras() {
     assert!(o.status.success());
     assert!(stdout.contains("--cameras"), "{stdout}");
 }
+
+#[test]
+fn prior_with_the_wrong_skeleton_is_a_clear_error() {
+    // A small prior trained by the tool from a synthetic cheetah-24 pose dataset.
+    let dir = scratch("prior-wrong-skeleton");
+    let mut csv = format!("segment,frame,{}\n", acinonyx_prior::COORD_NAMES.join(","));
+    for seg in 0..2 {
+        for f in 0..40 {
+            let t = f as f64 / 90.0;
+            let row: Vec<String> = (0..acinonyx_prior::COORD_NAMES.len())
+                .map(|i| {
+                    let w = 3.0 + i as f64 * 0.7 + seg as f64;
+                    format!(
+                        "{:.6}",
+                        0.3 * (w * t + i as f64).sin() + 0.01 * ((f * 7 + i * 13) % 11) as f64
+                    )
+                })
+                .collect();
+            csv += &format!("{seg},{f},{}\n", row.join(","));
+        }
+    }
+    let data = dir.join("poses.csv");
+    std::fs::write(&data, csv).unwrap();
+    let prior = dir.join("prior.json");
+    let o = acinonyx(&[
+        "prior",
+        "train",
+        "--data",
+        data.to_str().unwrap(),
+        "--out",
+        prior.to_str().unwrap(),
+        "--components",
+        "2",
+        "--window",
+        "2",
+    ]);
+    assert!(o.status.success(), "training failed: {}", text(&o).1);
+    // The demo trial uses the AcinoSet skeleton, which the prior's 28 coordinates do not fit.
+    let out = dir.join("out");
+    let e = fails(&[
+        "reconstruct",
+        &trial_dir(),
+        "--out",
+        out.to_str().unwrap(),
+        "--cameras",
+        "cam1",
+        "--prior",
+        prior.to_str().unwrap(),
+    ]);
+    assert!(
+        e.contains("cheetah-24"),
+        "must say which skeleton fits: {e}"
+    );
+    assert!(
+        !out.join("positions.csv").exists(),
+        "no output on bad input"
+    );
+}

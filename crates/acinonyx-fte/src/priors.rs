@@ -309,11 +309,11 @@ fn check_coordinates(skeleton: &Skeleton) -> Result<(), FteError> {
             .unwrap_or(0);
         return Err(FteError::Input(format!(
             "the priors need the 28 reduced coordinates of the cheetah-24 skeleton in order; skeleton '{}' has {} \
-             coordinates and differs at index {first_diff} ({:?} vs the prior's {:?})",
+             coordinates and differs at index {first_diff} ({} vs the prior's {})",
             skeleton.name(),
             coord_names.len(),
-            coord_names.get(first_diff),
-            COORD_NAMES.get(first_diff)
+            coord_names.get(first_diff).map_or("none".into(), |c| format!("'{c}'")),
+            COORD_NAMES.get(first_diff).map_or("none".into(), |c| format!("'{c}'"))
         )));
     }
     Ok(())
