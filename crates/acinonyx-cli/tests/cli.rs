@@ -76,6 +76,25 @@ fn trial_dir() -> String {
     demo().0.join("trial").to_str().unwrap().to_string()
 }
 
+/// Runs `reconstruct` on the demo trial with `extra` options into `out`, expecting a clear error that
+/// writes nothing; returns stderr.
+fn reconstruct_fails(out: &Path, extra: &[&str]) -> String {
+    let trial = trial_dir();
+    let mut args = vec![
+        "reconstruct",
+        trial.as_str(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let e = fails(&args);
+    assert!(
+        !out.join("positions.csv").exists(),
+        "no output on bad input {args:?}"
+    );
+    e
+}
+
 #[test]
 fn missing_trial_folder() {
     let out = scratch("missing");
@@ -128,32 +147,14 @@ fn truncated_points_csv_names_file_and_line() {
 #[test]
 fn start_after_end() {
     let out = scratch("start-end");
-    let e = fails(&[
-        "reconstruct",
-        &trial_dir(),
-        "--out",
-        out.to_str().unwrap(),
-        "--start",
-        "1030",
-        "--end",
-        "1010",
-    ]);
+    let e = reconstruct_fails(&out, &["--start", "1030", "--end", "1010"]);
     assert!(e.contains("1030") && e.contains("1010"), "{e}");
 }
 
 #[test]
 fn frame_range_without_data() {
     let out = scratch("no-data");
-    let e = fails(&[
-        "reconstruct",
-        &trial_dir(),
-        "--out",
-        out.to_str().unwrap(),
-        "--start",
-        "5000",
-        "--end",
-        "5010",
-    ]);
+    let e = reconstruct_fails(&out, &["--start", "5000", "--end", "5010"]);
     assert!(e.contains("no detections") && e.contains("5000"), "{e}");
     // And it says which frames the trial has (the demo starts at 1000).
     assert!(e.contains("1000"), "{e}");
@@ -162,14 +163,7 @@ fn frame_range_without_data() {
 #[test]
 fn unknown_skeleton() {
     let out = scratch("skeleton");
-    let e = fails(&[
-        "reconstruct",
-        &trial_dir(),
-        "--out",
-        out.to_str().unwrap(),
-        "--skeleton",
-        "wolf-7",
-    ]);
+    let e = reconstruct_fails(&out, &["--skeleton", "wolf-7"]);
     assert!(
         e.contains("wolf-7") && e.contains("acinoset"),
         "must name the skeleton and the choices: {e}"
@@ -179,34 +173,15 @@ fn unknown_skeleton() {
 #[test]
 fn unknown_camera() {
     let out = scratch("camera");
-    let e = fails(&[
-        "reconstruct",
-        &trial_dir(),
-        "--out",
-        out.to_str().unwrap(),
-        "--cameras",
-        "cam2,cam9",
-    ]);
+    let e = reconstruct_fails(&out, &["--cameras", "cam2,cam9"]);
     assert!(e.contains("cam9"), "must name the missing camera: {e}");
 }
 
 #[test]
 fn negative_side_slip() {
     let out = scratch("side-slip");
-    let e = fails(&[
-        "reconstruct",
-        &trial_dir(),
-        "--out",
-        out.to_str().unwrap(),
-        "--cameras",
-        "cam1",
-        "--side-slip=-1",
-    ]);
+    let e = reconstruct_fails(&out, &["--cameras", "cam1", "--side-slip=-1"]);
     assert!(e.contains("--side-slip") && e.contains("-1"), "{e}");
-    assert!(
-        !out.join("positions.csv").exists(),
-        "no output on bad input"
-    );
 }
 
 #[test]
@@ -339,22 +314,12 @@ fn prior_with_the_wrong_skeleton_is_a_clear_error() {
     assert!(o.status.success(), "training failed: {}", text(&o).1);
     // The demo trial uses the AcinoSet skeleton, which the prior's 28 coordinates do not fit.
     let out = dir.join("out");
-    let e = fails(&[
-        "reconstruct",
-        &trial_dir(),
-        "--out",
-        out.to_str().unwrap(),
-        "--cameras",
-        "cam1",
-        "--prior",
-        prior.to_str().unwrap(),
-    ]);
+    let e = reconstruct_fails(
+        &out,
+        &["--cameras", "cam1", "--prior", prior.to_str().unwrap()],
+    );
     assert!(
         e.contains("cheetah-24"),
         "must say which skeleton fits: {e}"
-    );
-    assert!(
-        !out.join("positions.csv").exists(),
-        "no output on bad input"
     );
 }
