@@ -83,9 +83,10 @@ impl Default for Options {
     }
 }
 
-/// Default iteration budget of a monocular main solve: on the test set's four dev trials the metrics
-/// settle by then (25 iterations: mean MPE/MPJPE 188/87 mm without priors, 148/63 mm with; 40: 184/85 and
-/// 148/63), while the objective keeps creeping down along the poorly seen depth.
+/// Default iteration budget of a monocular main solve without the pose prior (with it:
+/// [`priors::MONOCULAR_PRIOR_MAX_ITERATIONS`]): on the test set's four dev trials the metrics settle by
+/// then (25 iterations: mean MPE/MPJPE 188/87 mm; 40: 184/85), while the objective keeps creeping down
+/// along the poorly seen depth.
 pub const MONOCULAR_MAX_ITERATIONS: usize = 25;
 
 /// Default σ of the monocular no-side-slip term (m/s). In the test set's multi-view reconstructions the
