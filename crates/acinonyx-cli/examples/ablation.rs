@@ -328,7 +328,8 @@ fn main() -> Result<()> {
     let mut md = String::new();
     writeln!(
         md,
-        "prior: {} (K = {}, window {}); weights pose {}, motion {}; pose form {}; side slip σ {}\n",
+        "prior: {} (K = {}, window {}); weights pose {}, motion {}; pose form {}; side slip σ {}; with the pose \
+         prior the limbs start {}; iterations {}\n",
         a.prior.display(),
         prior.pose.n_components(),
         prior.motion.window(),
@@ -343,6 +344,20 @@ fn main() -> Result<()> {
             format!("{} m/s", a.side_slip)
         } else {
             "off".into()
+        },
+        if a.zero_pose_start {
+            "at the zero pose"
+        } else {
+            "in its mode"
+        },
+        match a.max_iterations {
+            Some(n) => n.to_string(),
+            None if a.zero_pose_start => acinonyx_fte::MONOCULAR_MAX_ITERATIONS.to_string(),
+            None => format!(
+                "{} ({} with the pose prior)",
+                acinonyx_fte::MONOCULAR_MAX_ITERATIONS,
+                acinonyx_fte::priors::MONOCULAR_PRIOR_MAX_ITERATIONS
+            ),
         }
     )?;
     writeln!(md, "| trial | prior | MPE (mm) | MPJPE (mm) | CVE (m/s) | time (s) | paper MPE | paper MPJPE | paper CVE | paper time (s) |")?;
