@@ -1,11 +1,12 @@
 //! Scaling benchmark (plain timing, not a test): whole `reconstruct` wall time and peak memory on
 //! synthetic 6-camera trials of 100 and 1000 frames, each size measured in a fresh child process (the
 //! benchmark re-executes itself with `--child N`) so that the peak resident set (VmHWM) is per size.
-//! Then, when the real data is present, `lily` (all frames, and frames 100–109) end to end through the
-//! CLI binary. Prints markdown tables.
+//! Then, when the real data is present, end to end through the CLI binary: `lily` (all frames, and
+//! frames 100–109) and the test set's dev trials monocular on the paper's camera, without and with a
+//! prior the CLI trains first. Prints markdown tables.
 //!
 //! Run: `cargo bench -p acinonyx-fte --bench scaling` (build the CLI first, `cargo build --release -p
-//! acinonyx-cli`, or point `ACINONYX_BIN` at it, for the lily rows).
+//! acinonyx-cli`, or point `ACINONYX_BIN` at it, for the real-data rows).
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -129,16 +130,24 @@ fn cli_binary() -> Option<PathBuf> {
     p.is_file().then_some(p)
 }
 
-fn lily(bin: &Path, lily: &Path, label: &str, extra: &[&str]) {
+/// `runs` runs of `acinonyx reconstruct dir --no-plots extra…`: their wall times (s) and the last
+/// run's summary.json.
+fn cli_runs(
+    bin: &Path,
+    dir: &Path,
+    label: &str,
+    extra: &[&str],
+    runs: usize,
+) -> (Vec<f64>, serde_json::Value) {
     let mut walls = vec![];
     let mut summary = serde_json::Value::Null;
-    for i in 0..3 {
+    for i in 0..runs {
         let out =
-            std::env::temp_dir().join(format!("acinonyx-bench-lily-{}-{i}", std::process::id()));
+            std::env::temp_dir().join(format!("acinonyx-bench-cli-{}-{i}", std::process::id()));
         let t = Instant::now();
         let o = Command::new(bin)
             .arg("reconstruct")
-            .arg(lily)
+            .arg(dir)
             .arg("--out")
             .arg(&out)
             .args(["--no-plots"])
@@ -157,7 +166,15 @@ fn lily(bin: &Path, lily: &Path, label: &str, extra: &[&str]) {
         .expect("JSON");
         let _ = std::fs::remove_dir_all(&out);
     }
-    let num = |v: &serde_json::Value| v.as_f64().map_or("n/a".to_string(), |x| format!("{x:.3}"));
+    (walls, summary)
+}
+
+fn num(v: &serde_json::Value) -> String {
+    v.as_f64().map_or("n/a".to_string(), |x| format!("{x:.3}"))
+}
+
+fn lily(bin: &Path, lily: &Path, label: &str, extra: &[&str]) {
+    let (mut walls, summary) = cli_runs(bin, lily, label, extra, 3);
     println!(
         "| {label} | {} | {:.3} | {} | {} | {} | {} |",
         summary["frames"]["count"],
@@ -167,6 +184,71 @@ fn lily(bin: &Path, lily: &Path, label: &str, extra: &[&str]) {
         num(&summary["reprojection_px"]["median"]),
         summary["iterations"]
     );
+}
+
+/// The test set's dev trials, monocular on the paper's camera, without and with a prior trained by the
+/// CLI from the paper's training set: median and largest wall time of 5 runs each.
+fn testset_monocular(bin: &Path, data: &Path) {
+    let testset = data.join("testset");
+    let Ok(entries) = std::fs::read_dir(&testset) else {
+        println!("\ntest set: skipped ({} not found)", testset.display());
+        return;
+    };
+    let mut trials: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.join("metadata.json").is_file())
+        .collect();
+    trials.sort();
+    let prior =
+        std::env::temp_dir().join(format!("acinonyx-bench-prior-{}.json", std::process::id()));
+    let t = Instant::now();
+    let o = Command::new(bin)
+        .args(["prior", "train", "--data"])
+        .arg(data.join("priors/dataset_full_pose.csv"))
+        .arg("--out")
+        .arg(&prior)
+        .output()
+        .expect("CLI runs");
+    assert!(
+        o.status.success(),
+        "prior train: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    println!(
+        "\ntest set, monocular on the paper's camera, through `{} reconstruct` (--no-plots), 5 runs each; prior trained in {:.2} s (target ≤ 5 s); targets ≤ 0.1 s per trial without, ≤ 0.15 s with the prior\n",
+        bin.display(),
+        t.elapsed().as_secs_f64()
+    );
+    println!("| trial | frames | prior | wall median (s) | wall max (s) | total_seconds | iterations |\n|---|---|---|---|---|---|---|");
+    for dir in &trials {
+        let meta: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(dir.join("metadata.json")).expect("metadata.json"),
+        )
+        .expect("JSON");
+        let Some(cam) = meta["monocular_camera"].as_str() else {
+            continue;
+        };
+        let name = dir
+            .file_name()
+            .map_or(String::new(), |n| n.to_string_lossy().into_owned());
+        for with_prior in [false, true] {
+            let mut extra = vec!["--cameras", cam];
+            if with_prior {
+                extra.extend(["--prior", prior.to_str().expect("UTF-8 temp path")]);
+            }
+            let (mut walls, summary) = cli_runs(bin, dir, &name, &extra, 5);
+            let max = walls.iter().cloned().fold(0.0, f64::max);
+            println!(
+                "| {name} | {} | {} | {:.3} | {max:.3} | {} | {} |",
+                summary["frames"]["count"],
+                if with_prior { "yes" } else { "no" },
+                median(&mut walls),
+                num(&summary["total_seconds"]),
+                summary["iterations"]
+            );
+        }
+    }
+    let _ = std::fs::remove_file(&prior);
 }
 
 fn main() {
@@ -220,6 +302,7 @@ fn main() {
         "lily 100–109",
         &["--start", "100", "--end", "109"],
     );
+    testset_monocular(&bin, &data_dir());
     println!(
         "\nload average at end {}",
         std::fs::read_to_string("/proc/loadavg")
