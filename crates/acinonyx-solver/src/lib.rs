@@ -1321,6 +1321,11 @@ mod tests {
         });
         assert!(s.final_cost < 1e-16, "{s:?}");
         assert!((p.block(a)[0] - 1.0).abs() < 1e-6 && (p.block(b)[0] - 1.0).abs() < 1e-6);
+        // The time breakdown: one factorisation per logged iteration, parts within the whole.
+        let t = s.timing;
+        assert_eq!(t.factorisations, s.log.len());
+        assert_eq!(t.total, s.seconds);
+        assert!(t.residual_evaluation + t.jacobian_evaluation + t.linear_solver <= t.total);
 
         // With x ≤ 0.5 the constrained optimum is x = 0.5, y = 0.25.
         let mut p = Problem::new();
