@@ -704,18 +704,18 @@ fn monocular_init(
     }
     // (objective, [x, y, z, ψ] per frame, path) of the best start.
     type Start = (f64, Vec<Vec<f64>>, Vec<[f64; 3]>);
-    // The starts are independent small solves: one per core, compared in their fixed order.
-    type Fit = Result<(f64, Vec<Vec<f64>>), FteError>;
-    let fits: Vec<Fit> = {
+    // The starts are independent small solves on the same terms: one per core, compared in their
+    // fixed order.
+    let terms = rigid_trunk_terms(input, opts, zp)?;
+    let fits: Vec<(f64, Vec<Vec<f64>>)> = {
         use rayon::prelude::*;
         starts
             .par_iter()
-            .map(|(h, pts)| rigid_trunk_fit(input, opts, zp, pts, *h))
+            .map(|(h, pts)| rigid_trunk_fit(&terms, pts, *h))
             .collect()
     };
     let mut best: Option<Start> = None;
-    for ((_, pts), fit) in starts.into_iter().zip(fits) {
-        let (cost, x) = fit?;
+    for ((_, pts), (cost, x)) in starts.into_iter().zip(fits) {
         if best.as_ref().is_none_or(|b| cost < b.0) {
             best = Some((cost, x, pts));
         }
@@ -730,17 +730,22 @@ fn monocular_init(
         .collect())
 }
 
-/// Step 2 of [`monocular_init`]: the rigid-trunk trajectory fit from `path` (trunk-marker positions)
-/// at the constant heading `heading`. Returns the final objective and `[x, y, z, ψ]` per frame.
-fn rigid_trunk_fit(
+/// The terms of step 2 of [`monocular_init`], whatever its start: each frame's rigid-trunk measurement
+/// block (None without observations), the model σ of position and heading, the frame rate and the
+/// no-side-slip σ.
+struct RigidTrunkTerms {
+    measurements: Vec<Option<RigidTrunk>>,
+    sigma: Arc<Vec<f64>>,
+    fps: f64,
+    side_sigma: f64,
+}
+
+fn rigid_trunk_terms(
     input: &Input,
     opts: &Options,
     zp: &ZeroPose,
-    path: &[[f64; 3]],
-    heading: f64,
-) -> Result<(f64, Vec<Vec<f64>>), FteError> {
+) -> Result<RigidTrunkTerms, FteError> {
     let sk = &input.skeleton;
-    let nf = input.n_frames();
     let mut rigid: Vec<usize> = TRUNK_MARKERS
         .iter()
         .filter_map(|m| sk.marker_index(m))
@@ -765,12 +770,50 @@ fn rigid_trunk_fit(
             .map_or(default, |(_, s)| *s)
     };
     let root = sk.root_position();
-    let sig4 = vec![
+    let sigma = vec![
         unit_sigma(root[0].index, 5.0),
         unit_sigma(root[1].index, 5.0),
         unit_sigma(root[2].index, 5.0),
         unit_sigma(zp.yaw.0, 20.0),
     ];
+    let measurements = (0..input.n_frames())
+        .map(|f| {
+            let ext = input.extrinsics(f)?;
+            let obs: Vec<Obs> = rigid
+                .iter()
+                .filter_map(|&l| {
+                    Input::usable(&input.points[0][f][l], opts.likelihood_threshold).map(|uv| Obs {
+                        camera: 0,
+                        marker: l,
+                        uv,
+                        weight: 1.0 / sk.markers[l].sigma_px,
+                    })
+                })
+                .collect();
+            Ok((!obs.is_empty()).then(|| RigidTrunk {
+                camera: input.cameras[0].clone(),
+                extrinsics: ext[0],
+                offsets: offsets.clone(),
+                obs,
+            }))
+        })
+        .collect::<Result<_, FteError>>()?;
+    Ok(RigidTrunkTerms {
+        measurements,
+        sigma: Arc::new(sigma),
+        fps: input.fps,
+        side_sigma: opts.monocular_side_slip.unwrap_or(DEFAULT_SIDE_SLIP_SIGMA),
+    })
+}
+
+/// Step 2 of [`monocular_init`]: the rigid-trunk trajectory fit from `path` (trunk-marker positions)
+/// at the constant heading `heading`. Returns the final objective and `[x, y, z, ψ]` per frame.
+fn rigid_trunk_fit(
+    terms: &RigidTrunkTerms,
+    path: &[[f64; 3]],
+    heading: f64,
+) -> (f64, Vec<Vec<f64>>) {
+    let nf = path.len();
     let identity: Vec<Vec<f64>> = (0..4)
         .map(|i| (0..4).map(|j| if i == j { 1.0 } else { 0.0 }).collect())
         .collect();
@@ -781,54 +824,36 @@ fn rigid_trunk_fit(
         .map(|x| p.add_parameter_block(&[x[0], x[1], x[2], heading]))
         .collect();
     let cauchy: Arc<dyn LossFunction> = Arc::new(CauchyLoss { scale: 10.0 });
-    for f in 0..nf {
-        let ext = input.extrinsics(f)?;
-        let obs: Vec<Obs> = rigid
-            .iter()
-            .filter_map(|&l| {
-                Input::usable(&input.points[0][f][l], opts.likelihood_threshold).map(|uv| Obs {
-                    camera: 0,
-                    marker: l,
-                    uv,
-                    weight: 1.0 / sk.markers[l].sigma_px,
-                })
-            })
-            .collect();
-        if !obs.is_empty() {
+    for (f, m) in terms.measurements.iter().enumerate() {
+        if let Some(m) = m {
             p.add_residual_block(
                 "measurement",
-                Box::new(RigidTrunk {
-                    camera: input.cameras[0].clone(),
-                    extrinsics: ext[0],
-                    offsets: offsets.clone(),
-                    obs,
-                }),
+                Box::new(m.clone()),
                 Some(cauchy.clone()),
                 &[blocks[f]],
             );
         }
     }
-    let fps2 = input.fps * input.fps;
-    let (rows4, sig4) = (Arc::new(identity), Arc::new(sig4));
+    let fps2 = terms.fps * terms.fps;
+    let rows4 = Arc::new(identity);
     for n in 3..nf {
         p.add_residual_block(
             "model",
             Box::new(ConstantAcceleration {
                 fps2,
                 rows: rows4.clone(),
-                sigma: sig4.clone(),
+                sigma: terms.sigma.clone(),
             }),
             None,
             &[blocks[n - 3], blocks[n - 2], blocks[n - 1], blocks[n]],
         );
     }
-    let side_sigma = opts.monocular_side_slip.unwrap_or(DEFAULT_SIDE_SLIP_SIGMA);
     for n in 1..nf.saturating_sub(1) {
         p.add_residual_block(
             "side_slip",
             Box::new(RigidSideSlip {
-                fps: input.fps,
-                sigma: side_sigma,
+                fps: terms.fps,
+                sigma: terms.side_sigma,
             }),
             None,
             &[blocks[n - 1], blocks[n], blocks[n + 1]],
@@ -839,10 +864,10 @@ fn rigid_trunk_fit(
         function_tolerance: 1e-6,
         ..Default::default()
     });
-    Ok((
+    (
         s.final_cost,
         blocks.iter().map(|&b| p.block(b).to_vec()).collect(),
-    ))
+    )
 }
 
 fn add_model(p: &mut Problem, input: &Input, blocks: &[usize]) -> Result<(), FteError> {

@@ -272,6 +272,7 @@ impl CostFunction for SideSlip {
 /// position of a reference marker and the body's world heading; marker l sits at
 /// `p + Rz(ψ)·offsets[l]` (offsets at heading 0, relative to the reference marker). Residual: weighted
 /// pixel error in one camera, as [`FrameMeasurements`].
+#[derive(Clone)]
 pub struct RigidTrunk {
     /// The camera.
     pub camera: Camera,
