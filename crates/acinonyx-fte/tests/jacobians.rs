@@ -219,24 +219,29 @@ fn constant_acceleration_both_skeletons() {
     }
 }
 
+/// The no-side-slip term on the trunk triple (neck_base, tail_base, spine) at 90 fps, σ = 1 m/s.
+fn trunk_side_slip(sk: &Arc<Skeleton>) -> SideSlip {
+    let idx = |n: &str| sk.marker_index(n).expect("marker");
+    SideSlip {
+        skeleton: sk.clone(),
+        front: idx("neck_base"),
+        back: idx("tail_base"),
+        mid: idx("spine"),
+        fps: 90.0,
+        sigma: 1.0,
+    }
+}
+
 #[test]
 fn side_slip_both_skeletons() {
     for (sk, max_angle) in [(acinoset(), PI), (cheetah24("jules"), 0.3)] {
         let sk = Arc::new(sk);
-        let idx = |n: &str| sk.marker_index(n).expect("marker");
         let mut rng = StdRng::seed_from_u64(41);
         for trial in 0..4 {
             let qs: Vec<Vec<f64>> = (0..3)
                 .map(|_| random_pose(&sk, &mut rng, max_angle))
                 .collect();
-            let cost = SideSlip {
-                skeleton: sk.clone(),
-                front: idx("neck_base"),
-                back: idx("tail_base"),
-                mid: idx("spine"),
-                fps: 90.0,
-                sigma: 1.0,
-            };
+            let cost = trunk_side_slip(&sk);
             let refs: Vec<&[f64]> = qs.iter().map(|q| q.as_slice()).collect();
             let mut r = [0.0];
             assert!(cost.evaluate(&refs, &mut r, None));
@@ -332,14 +337,7 @@ fn side_slip_is_zero_when_moving_straight_ahead() {
         q
     };
     let (a, b, c) = (shifted(-0.1), q0.clone(), shifted(0.1));
-    let cost = SideSlip {
-        skeleton: sk.clone(),
-        front: idx("neck_base"),
-        back: idx("tail_base"),
-        mid: idx("spine"),
-        fps: 90.0,
-        sigma: 1.0,
-    };
+    let cost = trunk_side_slip(&sk);
     let mut r = [1.0];
     assert!(cost.evaluate(&[&a, &b, &c], &mut r, None));
     assert!(r[0].abs() < 1e-12, "residual {}", r[0]);
