@@ -41,8 +41,7 @@ struct Args {
     #[arg(long, default_value_t = 1.0)]
     motion_weight: f64,
     /// Maximum solver iterations (default as `reconstruct` with one camera:
-    /// acinonyx_fte::MONOCULAR_MAX_ITERATIONS, or priors::MONOCULAR_PRIOR_MAX_ITERATIONS with the pose
-    /// prior).
+    /// acinonyx_fte::default_max_iterations).
     #[arg(long)]
     max_iterations: Option<usize>,
     /// Start the limbs at the zero pose also with the pose prior (default: in the prior's mode, as
@@ -133,11 +132,9 @@ struct Row {
 fn run(t: &Trial, prior: &Prior, terms: &PriorTerms, a: &Args) -> Result<(Trajectory, f64)> {
     let mut opts = Options::default();
     let seeded = terms.pose && !a.zero_pose_start;
-    opts.solver.max_iterations = a.max_iterations.unwrap_or(if seeded {
-        acinonyx_fte::priors::MONOCULAR_PRIOR_MAX_ITERATIONS
-    } else {
-        acinonyx_fte::MONOCULAR_MAX_ITERATIONS
-    });
+    opts.solver.max_iterations = a
+        .max_iterations
+        .unwrap_or_else(|| acinonyx_fte::default_max_iterations(1, seeded));
     opts.monocular_side_slip = (a.side_slip > 0.0).then_some(a.side_slip);
     if let Some(tol) = a.function_tolerance {
         opts.solver.function_tolerance = tol;
@@ -352,11 +349,11 @@ fn main() -> Result<()> {
         },
         match a.max_iterations {
             Some(n) => n.to_string(),
-            None if a.zero_pose_start => acinonyx_fte::MONOCULAR_MAX_ITERATIONS.to_string(),
+            None if a.zero_pose_start => acinonyx_fte::default_max_iterations(1, false).to_string(),
             None => format!(
                 "{} ({} with the pose prior)",
-                acinonyx_fte::MONOCULAR_MAX_ITERATIONS,
-                acinonyx_fte::priors::MONOCULAR_PRIOR_MAX_ITERATIONS
+                acinonyx_fte::default_max_iterations(1, false),
+                acinonyx_fte::default_max_iterations(1, true)
             ),
         }
     )?;

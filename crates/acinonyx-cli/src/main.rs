@@ -218,13 +218,9 @@ fn reconstruct(a: &ReconstructArgs) -> Result<Reconstruction> {
         && a.prior.is_some()
         && !a.no_pose_prior
         && a.init_states.is_none();
-    options.solver.max_iterations = a.max_iterations.unwrap_or(if seeded {
-        acinonyx_fte::priors::MONOCULAR_PRIOR_MAX_ITERATIONS
-    } else if input.cameras.len() == 1 {
-        acinonyx_fte::MONOCULAR_MAX_ITERATIONS
-    } else {
-        options.solver.max_iterations
-    });
+    options.solver.max_iterations = a
+        .max_iterations
+        .unwrap_or_else(|| acinonyx_fte::default_max_iterations(input.cameras.len(), seeded));
     let load_seconds = t0.elapsed().as_secs_f64();
 
     let (positions, q, mut summary) = match a.method {

@@ -89,6 +89,17 @@ impl Default for Options {
 /// along the poorly seen depth.
 pub const MONOCULAR_MAX_ITERATIONS: usize = 25;
 
+/// Default iteration budget of the main solve: [`Options`]' default with several cameras; with one,
+/// [`MONOCULAR_MAX_ITERATIONS`], or [`priors::MONOCULAR_PRIOR_MAX_ITERATIONS`] when the limbs start in
+/// the pose prior's mode (`seeded`, see [`priors::seed_pose`]).
+pub fn default_max_iterations(n_cameras: usize, seeded: bool) -> usize {
+    match (n_cameras, seeded) {
+        (1, true) => priors::MONOCULAR_PRIOR_MAX_ITERATIONS,
+        (1, false) => MONOCULAR_MAX_ITERATIONS,
+        _ => Options::default().solver.max_iterations,
+    }
+}
+
 /// Default σ of the monocular no-side-slip term (m/s). In the test set's multi-view reconstructions the
 /// trunk's horizontal velocity deviates from its heading by 5° (sd) at 6–13 m/s, i.e. about 0.5–1 m/s.
 pub const DEFAULT_SIDE_SLIP_SIGMA: f64 = 1.0;
