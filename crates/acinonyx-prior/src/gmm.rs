@@ -175,27 +175,8 @@ impl<const D: usize> GaussianMixture<D> {
 
     /// [`nll`](Self::nll) and its gradient `Σ_j γ_j U_jᵀ r_j` (γ_j: posterior responsibilities).
     pub fn nll_and_grad(&self, x: &[f64; D]) -> (f64, [f64; D]) {
-        let k = self.n_components();
-        let mut res = Vec::with_capacity(k);
-        let mut a = Vec::with_capacity(k);
-        for j in 0..k {
-            let r = self.whitened_residual(j, x);
-            a.push(-(self.constants[j] + 0.5 * r.iter().map(|v| v * v).sum::<f64>()));
-            res.push(r);
-        }
-        let lse = log_sum_exp(&a);
-        let mut g = [0.0; D];
-        for j in 0..k {
-            let gamma = (a[j] - lse).exp();
-            let u = &self.prec_chol[j];
-            for (i, ri) in res[j].iter().enumerate() {
-                let s = gamma * ri;
-                for (gc, uc) in g.iter_mut().zip(&u[i]).skip(i) {
-                    *gc += s * uc;
-                }
-            }
-        }
-        (-lse, g)
+        let (nll, g, _) = self.nll_grad_responsibilities(x);
+        (nll, g)
     }
 
     /// [`nll_and_grad`](Self::nll_and_grad) and the lower Cholesky factor `L` of the
@@ -203,32 +184,41 @@ impl<const D: usize> GaussianMixture<D> {
     /// NLL (positive definite: a convex combination of precisions); `None` for `L` if rounding made `C`
     /// numerically indefinite.
     pub fn nll_grad_curvature(&self, x: &[f64; D]) -> (f64, [f64; D], Option<[[f64; D]; D]>) {
+        let (nll, g, gamma) = self.nll_grad_responsibilities(x);
+        let mut c = [[0.0; D]; D];
+        for (&gj, p) in gamma.iter().zip(&self.precisions) {
+            if gj == 0.0 {
+                continue;
+            }
+            for (ca, pa) in c.iter_mut().zip(p) {
+                for (cab, pab) in ca.iter_mut().zip(pa) {
+                    *cab += gj * pab;
+                }
+            }
+        }
+        (nll, g, cholesky_lower(&c))
+    }
+
+    /// The NLL, its gradient and the responsibilities γ_j, from one pass over the components.
+    fn nll_grad_responsibilities(&self, x: &[f64; D]) -> (f64, [f64; D], Vec<f64>) {
         let k = self.n_components();
         let res: Vec<[f64; D]> = (0..k).map(|j| self.whitened_residual(j, x)).collect();
         let a: Vec<f64> = (0..k)
             .map(|j| -(self.constants[j] + 0.5 * res[j].iter().map(|v| v * v).sum::<f64>()))
             .collect();
         let lse = log_sum_exp(&a);
-        let (mut g, mut c) = ([0.0; D], [[0.0; D]; D]);
+        let gamma: Vec<f64> = a.iter().map(|aj| (aj - lse).exp()).collect();
+        let mut g = [0.0; D];
         for j in 0..k {
-            let gamma = (a[j] - lse).exp();
-            if gamma == 0.0 {
-                continue;
-            }
             let u = &self.prec_chol[j];
             for (i, ri) in res[j].iter().enumerate() {
-                let s = gamma * ri;
+                let s = gamma[j] * ri;
                 for (gc, uc) in g.iter_mut().zip(&u[i]).skip(i) {
                     *gc += s * uc;
                 }
             }
-            for (ca, pa) in c.iter_mut().zip(&self.precisions[j]) {
-                for (cab, pab) in ca.iter_mut().zip(pa) {
-                    *cab += gamma * pab;
-                }
-            }
         }
-        (-lse, g, cholesky_lower(&c))
+        (-lse, g, gamma)
     }
 
     /// Posterior responsibilities `γ_j(x)`, summing to 1.
