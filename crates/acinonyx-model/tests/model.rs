@@ -249,33 +249,23 @@ fn synthetic_chain(n_free: usize, share: bool) -> Skeleton {
         );
         add(format!("l{i}"), &format!("l{}", i - 1), j);
     }
+    // Two hinge + universal-joint pairs: one at the end of the free chain, one on its first link.
     let last = format!("l{n_free}");
-    add(
-        "hinge".into(),
-        &last,
-        joint("revolute-y", &[("theta", coord("h_theta".into()))]),
-    );
-    let j = joint(
-        "hooke-yz",
-        &[
-            ("theta", coord("u_theta".into())),
-            ("psi", coord("u_psi".into())),
-        ],
-    );
-    add("universal".into(), "hinge", j);
-    add(
-        "side_hinge".into(),
-        "l1",
-        joint("revolute-y", &[("theta", coord("s_theta".into()))]),
-    );
-    let j = joint(
-        "hooke-yz",
-        &[
-            ("theta", coord("su_theta".into())),
-            ("psi", coord("su_psi".into())),
-        ],
-    );
-    add("side_universal".into(), "side_hinge", j);
+    for (hinge, universal, parent, h, u) in [
+        ("hinge", "universal", last.as_str(), "h", "u"),
+        ("side_hinge", "side_universal", "l1", "s", "su"),
+    ] {
+        let j = joint("revolute-y", &[("theta", coord(format!("{h}_theta")))]);
+        add(hinge.into(), parent, j);
+        let j = joint(
+            "hooke-yz",
+            &[
+                ("theta", coord(format!("{u}_theta"))),
+                ("psi", coord(format!("{u}_psi"))),
+            ],
+        );
+        add(universal.into(), hinge, j);
+    }
     for (i, l) in names.iter().enumerate() {
         markers += &format!(
             "[[markers]]\nname = \"m{i}\"\nlink = \"{l}\"\noffset = [0.1, 0.04, -0.07]\nsigma_px = 1.0\n"
