@@ -30,6 +30,35 @@ fn pseudo_random_pose(sk: &Skeleton, seed: u64) -> Vec<f64> {
         .collect()
 }
 
+/// Asserts that `jac` (the layout of `markers_with_jacobian`) matches central differences (h = 1e−6) of
+/// `Skeleton::markers` at `q`: |fd − an| < tol(an) for every entry.
+fn assert_matches_central_differences(
+    sk: &Skeleton,
+    q: &[f64],
+    jac: &[f64],
+    tol: impl Fn(f64) -> f64,
+    what: &str,
+) {
+    let (l, p) = (sk.n_markers(), sk.n_coords());
+    let h = 1e-6;
+    for j in 0..p {
+        let (mut qp, mut qm) = (q.to_vec(), q.to_vec());
+        qp[j] += h;
+        qm[j] -= h;
+        let (mp, mm) = (sk.markers(&qp), sk.markers(&qm));
+        for m in 0..l {
+            for k in 0..3 {
+                let fd = (mp[m][k] - mm[m][k]) / (2.0 * h);
+                let an = jac[(3 * m + k) * p + j];
+                assert!(
+                    (fd - an).abs() < tol(an),
+                    "{what} marker {m} axis {k} coord {j}: fd {fd} vs {an}"
+                );
+            }
+        }
+    }
+}
+
 #[test]
 fn jacobian_matches_finite_differences() {
     for sk in [acinoset(), cheetah24("jules")] {
@@ -45,25 +74,7 @@ fn jacobian_matches_finite_differences() {
                     assert!((a[k] - b[k]).abs() < 1e-12, "{} {a:?} vs {b:?}", sk.name());
                 }
             }
-            let h = 1e-6;
-            for j in 0..p {
-                let mut qp = q.clone();
-                let mut qm = q.clone();
-                qp[j] += h;
-                qm[j] -= h;
-                let (mp, mm) = (sk.markers(&qp), sk.markers(&qm));
-                for m in 0..l {
-                    for k in 0..3 {
-                        let fd = (mp[m][k] - mm[m][k]) / (2.0 * h);
-                        let an = jac[(3 * m + k) * p + j];
-                        assert!(
-                            (fd - an).abs() < 1e-7,
-                            "{} marker {m} axis {k} coord {j}: fd {fd} vs {an}",
-                            sk.name()
-                        );
-                    }
-                }
-            }
+            assert_matches_central_differences(&sk, &q, &jac, |_| 1e-7, sk.name());
         }
     }
 }
@@ -130,7 +141,7 @@ fn analytic_cheetah24_jacobian_matches_dual_numbers_and_finite_differences() {
     let mut seed = 7u64;
     for animal in acinonyx_model::builtin::CHEETAH_ANIMALS {
         let sk = acinonyx_model::builtin("cheetah-24", Some(animal)).unwrap();
-        let (l, p) = (sk.n_markers(), sk.n_coords());
+        let p = sk.n_coords();
         // Moderate poses are checked against finite differences too; wild ones (up to ±1 rad per
         // coordinate, hinges near their solvability limit where h = 1e-6 is too coarse) only against duals.
         let mut poses: Vec<(Vec<f64>, bool)> = (0..10)
@@ -182,23 +193,13 @@ fn analytic_cheetah24_jacobian_matches_dual_numbers_and_finite_differences() {
             if !fd_check {
                 continue;
             }
-            let h = 1e-6;
-            for j in 0..p {
-                let (mut qp, mut qm) = (q.clone(), q.clone());
-                qp[j] += h;
-                qm[j] -= h;
-                let (mp, mm) = (sk.markers(&qp), sk.markers(&qm));
-                for m in 0..l {
-                    for k in 0..3 {
-                        let fd = (mp[m][k] - mm[m][k]) / (2.0 * h);
-                        let an = jac[(3 * m + k) * p + j];
-                        assert!(
-                            (fd - an).abs() < 1e-7 * (1.0 + an.abs()),
-                            "{animal} pose {n} marker {m} axis {k} coord {j}: fd {fd} vs {an}"
-                        );
-                    }
-                }
-            }
+            assert_matches_central_differences(
+                &sk,
+                q,
+                &jac,
+                |an| 1e-7 * (1.0 + an.abs()),
+                &format!("{animal} pose {n}"),
+            );
         }
     }
 }
