@@ -616,6 +616,7 @@ impl Problem {
         }
         let mut termination = Termination::MaxIterations;
         let mut active = vec![false; n];
+        let mut clamped = Clamped::new(n);
         for it in 0..opts.max_iterations {
             summary.iterations = it + 1;
             if need_linearise {
@@ -677,20 +678,20 @@ impl Problem {
             let step: Vec<f64> = (0..n).map(|k| trial[k] - self.x[k]).collect();
             let step_norm = step.iter().map(|v| v * v).sum::<f64>().sqrt();
             let x_norm = self.x.iter().map(|v| v * v).sum::<f64>().sqrt();
-            // Predicted decrease of the quadratic model gᵀs + ½ sᵀHs. Unless the projection changed the
-            // step, (H + λD)s = −g on the free variables gives sᵀHs = −gᵀs − λ sᵀDs without a product.
-            let projected = (0..n).any(|k| {
-                let v = self.x[k] + delta[k];
-                v < self.lower[k] || v > self.upper[k]
-            });
-            let predicted = if projected {
-                -(dot(&g, &step) + 0.5 * dot(&step, &sym_lower_matvec(&pat, &h, &step)))
-            } else {
-                let dsd = (0..n)
-                    .map(|k| h[diag_pos[k]].max(1e-9) * delta[k] * delta[k])
-                    .sum::<f64>();
-                0.5 * (lambda * dsd - dot(&g, &delta))
-            };
+            let predicted = predicted_decrease(
+                &pat,
+                &h,
+                &g,
+                &diag_pos,
+                lambda,
+                &delta,
+                &step,
+                |k| {
+                    let v = self.x[k] + delta[k];
+                    v < self.lower[k] || v > self.upper[k]
+                },
+                &mut clamped,
+            );
             let te = Instant::now();
             let new_cost = self.evaluate_cost(&trial).map(|c| c.0);
             timing.residual_evaluation += te.elapsed().as_secs_f64();
@@ -1098,34 +1099,68 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
-/// y = H x for the lower triangle H in pattern order (each column's first entry is its diagonal, and
-/// its rows come in contiguous runs, one per row block: axpy and dot products over slices).
-fn sym_lower_matvec(pat: &Pattern, h: &[f64], x: &[f64]) -> Vec<f64> {
-    let n = x.len();
-    let mut y = vec![0.0; n];
-    for j in 0..n {
-        let (lo, hi) = (pat.col_ptr[j], pat.col_ptr[j + 1]);
-        let xj = x[j];
-        let mut acc = h[lo] * xj;
-        let mut k = lo + 1;
-        while k < hi {
-            // One run of consecutive rows.
-            let r0 = pat.row_idx[k];
-            let mut len = 1;
-            while k + len < hi && pat.row_idx[k + len] == r0 + len {
-                len += 1;
-            }
-            let vals = &h[k..k + len];
-            let xs = &x[r0..r0 + len];
-            for ((yv, &v), &xv) in y[r0..r0 + len].iter_mut().zip(vals).zip(xs) {
-                *yv += v * xj;
-                acc += v * xv;
-            }
-            k += len;
+/// The variables a projection clamped, as a list and a mask (buffers reused across iterations).
+struct Clamped {
+    list: Vec<usize>,
+    mask: Vec<bool>,
+}
+
+impl Clamped {
+    fn new(n: usize) -> Self {
+        Clamped {
+            list: Vec::new(),
+            mask: vec![false; n],
         }
-        y[j] += acc;
     }
-    y
+}
+
+/// Predicted decrease −(gᵀs + ½ sᵀHs) of the Gauss–Newton model for the projected step `step` of the
+/// damped step `delta` ((H + λD)δ = −g on the free variables, D = diag(H) floored at 1e−9; δ = 0 on
+/// the held ones), without a product with H: on the free variables (Hδ)_k = −g_k − λD_kδ_k, so
+/// δᵀHδ = −gᵀδ − λδᵀDδ; where the projection clamped (`is_clamped`, free variables only), s = δ + e
+/// with e non-zero there alone, and sᵀHs = δᵀHδ + 2eᵀHδ + eᵀHe (eᵀHe from H's entries among them).
+#[allow(clippy::too_many_arguments)]
+fn predicted_decrease(
+    pat: &Pattern,
+    h: &[f64],
+    g: &[f64],
+    diag_pos: &[usize],
+    lambda: f64,
+    delta: &[f64],
+    step: &[f64],
+    is_clamped: impl Fn(usize) -> bool,
+    clamped: &mut Clamped,
+) -> f64 {
+    let n = g.len();
+    let damp = |k: usize| h[diag_pos[k]].max(1e-9);
+    let dsd = (0..n).map(|k| damp(k) * delta[k] * delta[k]).sum::<f64>();
+    let unprojected = 0.5 * (lambda * dsd - dot(g, delta));
+    clamped.list.clear();
+    clamped.list.extend((0..n).filter(|&k| is_clamped(k)));
+    if clamped.list.is_empty() {
+        return unprojected;
+    }
+    let e = |k: usize| step[k] - delta[k];
+    let (mut g_e, mut e_h_delta) = (0.0, 0.0);
+    for &k in &clamped.list {
+        clamped.mask[k] = true;
+        g_e += g[k] * e(k);
+        e_h_delta += e(k) * (-g[k] - lambda * damp(k) * delta[k]);
+    }
+    let mut e_h_e = 0.0;
+    for &j in &clamped.list {
+        let range = pat.col_ptr[j]..pat.col_ptr[j + 1];
+        for (&i, &v) in pat.row_idx[range.clone()].iter().zip(&h[range]) {
+            if clamped.mask[i] {
+                let both = if i == j { 1.0 } else { 2.0 };
+                e_h_e += both * v * e(i) * e(j);
+            }
+        }
+    }
+    for &k in &clamped.list {
+        clamped.mask[k] = false;
+    }
+    unprojected - (g_e + e_h_delta + 0.5 * e_h_e)
 }
 
 /// Check a cost function's Jacobians against central finite differences (Ceres' gradient checker):
@@ -1405,5 +1440,122 @@ mod tests {
         }
         assert!(check_jacobians(&Wrong, &[&[0.3]], 1e-6) > 0.1);
         assert!(check_jacobians(&Rosen, &[&[0.3], &[0.7]], 1e-6) < 1e-6);
+    }
+
+    #[test]
+    fn predicted_decrease_of_a_clamped_step_equals_the_model_with_h() {
+        // Blocks of 3, 2 and 3 unknowns, the first two coupled, the last alone: a pattern with a
+        // zero block pair (only the pattern is used: the cost functions are never evaluated). H: SPD
+        // values on it; a held variable (1), then δ from the damped system.
+        let mut p = Problem::new();
+        let b: Vec<usize> = [3, 2, 3]
+            .iter()
+            .map(|&m| p.add_parameter_block(&vec![0.0; m]))
+            .collect();
+        p.add_residual_block("t", Box::new(Rosen), None, &[b[0], b[1]]);
+        p.add_residual_block("t", Box::new(Target(vec![0.0; 3])), None, &[b[2]]);
+        let pat = p.pattern();
+        let n = 8;
+        let coupled = |i: usize, j: usize| (i < 5) == (j < 5);
+        let mut dense = vec![vec![0.0; n]; n];
+        for i in 0..n {
+            for j in 0..n {
+                if coupled(i, j) {
+                    dense[i][j] =
+                        1.0 / (1.0 + (i as f64 - j as f64).abs()) + if i == j { 2.0 } else { 0.0 };
+                }
+            }
+        }
+        let mut h = vec![0.0; pat.row_idx.len()];
+        for j in 0..n {
+            for v in pat.col_ptr[j]..pat.col_ptr[j + 1] {
+                h[v] = dense[pat.row_idx[v]][j];
+            }
+        }
+        let diag_pos: Vec<usize> = (0..n).map(|c| pat.col_ptr[c]).collect();
+        let g: Vec<f64> = (0..n).map(|k| (k as f64 * 0.7).sin() - 0.2).collect();
+        let (lambda, held) = (0.3, 1);
+        // Solve (H + λD)δ = −g on the free variables by Gauss–Jordan elimination.
+        let free: Vec<usize> = (0..n).filter(|&k| k != held).collect();
+        let m = free.len();
+        let mut a: Vec<Vec<f64>> = free
+            .iter()
+            .map(|&i| {
+                let mut row: Vec<f64> = free.iter().map(|&j| dense[i][j]).collect();
+                row.push(-g[i]);
+                row
+            })
+            .collect();
+        for (r, &i) in free.iter().enumerate() {
+            a[r][r] += lambda * dense[i][i];
+        }
+        for c in 0..m {
+            let piv = a[c][c];
+            let pivot_row = a[c].clone();
+            for (r, row) in a.iter_mut().enumerate() {
+                if r != c {
+                    let f = row[c] / piv;
+                    for (x, y) in row.iter_mut().zip(&pivot_row) {
+                        *x -= f * y;
+                    }
+                }
+            }
+        }
+        let mut delta = vec![0.0; n];
+        for (r, &i) in free.iter().enumerate() {
+            delta[i] = a[r][m] / a[r][r];
+        }
+        // Clamp three free variables (two coupled, one in the lone block) part of the way.
+        let clamp = [0usize, 3, 6];
+        let step: Vec<f64> = (0..n)
+            .map(|k| {
+                if clamp.contains(&k) {
+                    0.4 * delta[k]
+                } else {
+                    delta[k]
+                }
+            })
+            .collect();
+        let hs: Vec<f64> = (0..n)
+            .map(|i| (0..n).map(|j| dense[i][j] * step[j]).sum())
+            .collect();
+        let direct = -(dot(&g, &step) + 0.5 * dot(&step, &hs));
+        let mut scratch = Clamped::new(n);
+        let fast = predicted_decrease(
+            &pat,
+            &h,
+            &g,
+            &diag_pos,
+            lambda,
+            &delta,
+            &step,
+            |k| clamp.contains(&k),
+            &mut scratch,
+        );
+        assert!(
+            (fast - direct).abs() < 1e-12 * direct.abs().max(1.0),
+            "{fast} vs {direct}"
+        );
+        // Unclamped: the same formula without the correction.
+        let hd: Vec<f64> = (0..n)
+            .map(|i| (0..n).map(|j| dense[i][j] * delta[j]).sum())
+            .collect();
+        let direct = -(dot(&g, &delta) + 0.5 * dot(&delta, &hd));
+        let fast = predicted_decrease(
+            &pat,
+            &h,
+            &g,
+            &diag_pos,
+            lambda,
+            &delta,
+            &delta,
+            |_| false,
+            &mut scratch,
+        );
+        assert!(
+            (fast - direct).abs() < 1e-12 * direct.abs().max(1.0),
+            "{fast} vs {direct}"
+        );
+        assert!(scratch.mask.iter().all(|m| !m), "mask left clean");
     }
 }
