@@ -1456,22 +1456,19 @@ mod tests {
         p.add_residual_block("t", Box::new(Target(vec![0.0; 3])), None, &[b[2]]);
         let pat = p.pattern();
         let n = 8;
-        let coupled = |i: usize, j: usize| (i < 5) == (j < 5);
-        let mut dense = vec![vec![0.0; n]; n];
-        for i in 0..n {
-            for j in 0..n {
-                if coupled(i, j) {
-                    dense[i][j] =
-                        1.0 / (1.0 + (i as f64 - j as f64).abs()) + if i == j { 2.0 } else { 0.0 };
-                }
-            }
-        }
-        let mut h = vec![0.0; pat.row_idx.len()];
-        for j in 0..n {
-            for v in pat.col_ptr[j]..pat.col_ptr[j + 1] {
-                h[v] = dense[pat.row_idx[v]][j];
-            }
-        }
+        let entry = |i: usize, j: usize| match (i < 5) == (j < 5) {
+            true => 1.0 / (1.0 + (i as f64 - j as f64).abs()) + if i == j { 2.0 } else { 0.0 },
+            false => 0.0,
+        };
+        let dense: Vec<Vec<f64>> = (0..n)
+            .map(|i| (0..n).map(|j| entry(i, j)).collect())
+            .collect();
+        let h: Vec<f64> = (0..n)
+            .flat_map(|j| {
+                let rows = &pat.row_idx[pat.col_ptr[j]..pat.col_ptr[j + 1]];
+                rows.iter().map(move |&i| entry(i, j))
+            })
+            .collect();
         let diag_pos: Vec<usize> = (0..n).map(|c| pat.col_ptr[c]).collect();
         let g: Vec<f64> = (0..n).map(|k| (k as f64 * 0.7).sin() - 0.2).collect();
         let (lambda, held) = (0.3, 1);
