@@ -23,7 +23,7 @@
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, SymmetricOrdering};
-use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, MatRef, Par, Side};
 use std::collections::BTreeSet;
 use std::sync::Arc;
@@ -526,26 +526,24 @@ impl Problem {
             return summary;
         };
         summary.initial_cost = cost;
-        let symbolic = SymbolicSparseColMat::<usize>::new_checked(
-            n,
-            n,
-            pat.col_ptr.clone(),
-            None,
-            pat.row_idx.clone(),
-        );
+        // H's lower triangle as faer sees it: a view of the pattern, not a copy.
+        let symbolic =
+            SymbolicSparseColMatRef::<usize>::new_checked(n, n, &pat.col_ptr, None, &pat.row_idx);
         // Frames are added in time order, so the natural order of a block-banded matrix has no fill-in
         // beyond the band and spares faer a permutation of H on every refactorisation (its symbolic
         // analysis in natural order reads the upper triangle: the transposed pattern, same structure).
         // AMD is kept when it fills much less (blocks added out of order, global parameters).
         // The transposed pattern (the upper triangle): column k lists the entries whose row is k.
-        let upper = transpose_pattern(&pat, n);
+        let mut upper = transpose_pattern(&pat, n);
         let sym_llt = {
+            // The upper triangle's row indices serve only this analysis (the damped solves use its
+            // column pointers and positions): moved, not copied.
             let natural = SymbolicSparseColMat::<usize>::new_checked(
                 n,
                 n,
                 upper.col_ptr.clone(),
                 None,
-                upper.row_idx.clone(),
+                std::mem::take(&mut upper.row_idx),
             );
             let nat = factorize_symbolic_cholesky(
                 natural.as_ref(),
@@ -559,7 +557,7 @@ impl Problem {
                 nat
             } else {
                 let amd = factorize_symbolic_cholesky(
-                    symbolic.as_ref(),
+                    symbolic,
                     Side::Lower,
                     SymmetricOrdering::Amd,
                     Default::default(),
@@ -584,9 +582,10 @@ impl Problem {
         let mut g = vec![0.0; n];
         // JᵀJ of the constant blocks, assembled once and kept as its non-zeros (a motion model on
         // coordinates fills a small part of its block pairs).
+        // (Assembled in h, which every linearisation overwrites.)
         let constant = {
-            let mut hc = vec![0.0; nnz];
-            self.linearise(&pat, &mut hc, &mut g, None);
+            let hc = &mut h;
+            self.linearise(&pat, hc, &mut g, None);
             let mut nz = vec![];
             for j in 0..n {
                 let range = pat.col_ptr[j]..pat.col_ptr[j + 1];
@@ -644,7 +643,7 @@ impl Problem {
             }
             // Damped, active-set-reduced normal equations.
             let system = DampedSystem {
-                symbolic: &symbolic,
+                symbolic,
                 llt: &sym_llt,
                 pat: &pat,
                 upper: &upper,
@@ -977,7 +976,7 @@ struct StepWorkspace {
 
 /// The Gauss–Newton system of one linearisation, to be damped and solved.
 struct DampedSystem<'a> {
-    symbolic: &'a SymbolicSparseColMat<usize>,
+    symbolic: SymbolicSparseColMatRef<'a, usize>,
     llt: &'a faer::sparse::linalg::cholesky::SymbolicCholesky<usize>,
     pat: &'a Pattern,
     upper: &'a Transposed,
@@ -1008,7 +1007,7 @@ impl DampedSystem<'_> {
             hd[self.diag_pos[k]] = 1.0;
             rhs[k] = 0.0;
         }
-        let mat = SparseColMatRef::new(self.symbolic.as_ref(), hd);
+        let mat = SparseColMatRef::new(self.symbolic, hd);
         let llt = self
             .llt
             .factorize_numeric_llt::<f64>(
@@ -1065,6 +1064,7 @@ struct Pattern {
 /// lower triangle's value array.
 struct Transposed {
     col_ptr: Vec<usize>,
+    /// (Moved into the symbolic analysis; empty after it.)
     row_idx: Vec<usize>,
     pos: Vec<usize>,
 }
