@@ -14,7 +14,7 @@ use acinonyx_eval::{metrics, read_trajectory, ReadOptions, Trajectory};
 use acinonyx_fte::priors::{add_priors, PriorTerms};
 use acinonyx_fte::{Input, Options};
 use acinonyx_prior::Prior;
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use clap::Parser;
 use plotters::prelude::*;
 use std::fmt::Write as _;
@@ -178,48 +178,15 @@ fn run(t: &Trial, prior: &Prior, terms: &PriorTerms, a: &Args) -> Result<(Trajec
     Ok((traj, seconds))
 }
 
-/// The paper's metrics per (trial, method) from paper_metrics_dev_trials.csv.
-fn paper_metrics(path: &Path) -> Result<Vec<(String, String, Row)>> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("{}: cannot read", path.display()))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().context("empty file")?.split(',').collect();
-    let col = |n: &str| {
-        header
-            .iter()
-            .position(|h| *h == n)
-            .with_context(|| format!("{}: no column {n}", path.display()))
-    };
-    let (ct, cm, c1, c2, c3, c4) = (
-        col("trial")?,
-        col("method")?,
-        col("mpe_mm")?,
-        col("mpjpe_mm")?,
-        col("cve_mps")?,
-        col("time_s")?,
-    );
-    let mut out = vec![];
-    for (i, line) in lines.enumerate() {
-        let f: Vec<&str> = line.split(',').collect();
-        let num = |c: usize| -> Result<f64> {
-            f.get(c).and_then(|v| v.parse().ok()).with_context(|| {
-                format!(
-                    "{}: line {}: column {} is not a number",
-                    path.display(),
-                    i + 2,
-                    header[c]
-                )
-            })
-        };
-        let row = Row {
-            mpe: num(c1)?,
-            mpjpe: num(c2)?,
-            cve: num(c3)?,
-            seconds: num(c4)?,
-        };
-        out.push((f[ct].to_string(), f[cm].to_string(), row));
+impl From<&acinonyx_eval::PaperMetrics> for Row {
+    fn from(p: &acinonyx_eval::PaperMetrics) -> Self {
+        Row {
+            mpe: p.mpe_mm,
+            mpjpe: p.mpjpe_mm,
+            cve: p.cve_mps,
+            seconds: p.time_s,
+        }
     }
-    Ok(out)
 }
 
 fn mean(rows: &[Row]) -> Row {
@@ -295,19 +262,8 @@ fn chart(path: &Path, bars: &[(String, Row)]) -> Result<()> {
 fn main() -> Result<()> {
     let a = Args::parse();
     let prior = Prior::read(&a.prior)?;
-    let paper = paper_metrics(&a.testset.join("paper_metrics_dev_trials.csv"))?;
-    let mut dirs: Vec<PathBuf> = std::fs::read_dir(&a.testset)
-        .with_context(|| format!("{}: cannot list", a.testset.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.join("metadata.json").is_file())
-        .collect();
-    dirs.sort();
-    if dirs.is_empty() {
-        bail!(
-            "{}: no trial folders (with metadata.json)",
-            a.testset.display()
-        );
-    }
+    let paper = acinonyx_eval::read_paper_metrics(&a.testset.join("paper_metrics_dev_trials.csv"))?;
+    let dirs = acinonyx_eval::testset_trials(&a.testset)?;
     let trials = dirs
         .iter()
         .map(|d| load(d).with_context(|| format!("loading {}", d.display())))
@@ -365,8 +321,8 @@ fn main() -> Result<()> {
         let p = |m: &str| {
             paper
                 .iter()
-                .find(|(tr, me, _)| *tr == t.paper_name && me == m)
-                .map(|x| x.2)
+                .find(|r| r.trial == t.paper_name && r.method == m)
+                .map(Row::from)
         };
         let (pd, pdd) = (p("mono_default"), p("mono_data_driven"));
         paper_rows[0].extend(pd);

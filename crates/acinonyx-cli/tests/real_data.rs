@@ -93,45 +93,28 @@ fn multiview_testset_trial_is_within_20_mm() {
     std::fs::remove_dir_all(&out).ok();
 }
 
-const DEV_TRIALS: [&str; 4] = [
-    "2017_08_29_top_jules_run1_1",
-    "2017_09_02_top_phantom_run1_2",
-    "2019_03_07_phantom_run",
-    "2019_03_09_jules_flick1",
-];
-
 /// Mean (MPE, MPJPE, CVE) of a paper method over the dev trials, from paper_metrics_dev_trials.csv.
 fn paper_means(method: &str) -> [f64; 3] {
-    let text =
-        std::fs::read_to_string(data().join("testset/paper_metrics_dev_trials.csv")).unwrap();
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
-    let (cm, c1, c2, c3) = (
-        col("method"),
-        col("mpe_mm"),
-        col("mpjpe_mm"),
-        col("cve_mps"),
+    let rows =
+        acinonyx_eval::read_paper_metrics(&data().join("testset/paper_metrics_dev_trials.csv"))
+            .unwrap();
+    assert_eq!(
+        rows.iter().filter(|r| r.method == method).count(),
+        4,
+        "{method}: four dev trials"
     );
-    let rows: Vec<Vec<&str>> = lines
-        .map(|l| l.split(',').collect::<Vec<_>>())
-        .filter(|f| f[cm] == method)
-        .collect();
-    assert_eq!(rows.len(), 4, "{method}: four dev trials");
-    [c1, c2, c3].map(|c| {
-        rows.iter()
-            .map(|f| f[c].parse::<f64>().unwrap())
-            .sum::<f64>()
-            / 4.0
-    })
+    let m = acinonyx_eval::method_means(&rows, method).unwrap();
+    [m[0], m[1], m[2]]
 }
 
 /// Monocular reconstructions of the dev trials on each trial's paper camera (extra args appended);
 /// mean (MPE, MPJPE, CVE) against the multi-view ground truth.
 fn monocular_means(tag: &str, extra: &[&str]) -> [f64; 3] {
     let mut sum = [0.0; 3];
-    for t in DEV_TRIALS {
-        let trial = data().join("testset").join(t);
+    let trials = acinonyx_eval::testset_trials(&data().join("testset")).unwrap();
+    assert_eq!(trials.len(), 4, "the four dev trials");
+    for trial in &trials {
+        let t = trial.file_name().unwrap().to_string_lossy();
         let meta: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(trial.join("metadata.json")).unwrap())
                 .unwrap();
@@ -149,9 +132,9 @@ fn monocular_means(tag: &str, extra: &[&str]) -> [f64; 3] {
         ];
         args.extend_from_slice(extra);
         run(&args);
-        let m = evaluate(&trial, &out);
+        let m = evaluate(trial, &out);
         for (s, k) in sum.iter_mut().zip(["mpe_mm", "mpjpe_mm", "cve_mps"]) {
-            *s += m[k].as_f64().unwrap() / 4.0;
+            *s += m[k].as_f64().unwrap() / trials.len() as f64;
         }
         std::fs::remove_dir_all(&out).ok();
     }

@@ -14,16 +14,19 @@
 //! [`metrics()`] works on in-memory [`Trajectory`]s (frames matched by video frame number, markers by name,
 //! missing values skipped consistently, never NaN out); [`read`] turns the paper's JSON results,
 //! `acinonyx reconstruct` output directories and positions CSVs into trajectories; [`cli`] is the
-//! `acinonyx evaluate` command ([`EvaluateArgs`], [`run_evaluate`]).
+//! `acinonyx evaluate` command ([`EvaluateArgs`], [`run_evaluate`]); [`paper`] reads the paper's published
+//! figures for the test set and lists its trial folders.
 
 pub mod cli;
 pub mod error;
 pub mod metrics;
+pub mod paper;
 pub mod read;
 
 pub use cli::{evaluate, render_table, run_evaluate, EvaluateArgs, EvaluateReport};
 pub use error::{EvalError, Result};
 pub use metrics::{metrics, MarkerMetrics, Metrics, Trajectory, PCK_THRESHOLD_M};
+pub use paper::{method_means, read_paper_metrics, testset_trials, PaperMetrics};
 pub use read::{
     read_output_dir, read_paper_json, read_positions_csv, read_states_csv, read_trajectory,
     trial_info, ReadOptions, TrialInfo,

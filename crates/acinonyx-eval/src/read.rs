@@ -364,7 +364,7 @@ fn frame_number(path: &Path, line: u64, s: &str) -> Result<i64> {
     })
 }
 
-fn csv_reader(path: &Path) -> Result<(csv::Reader<std::fs::File>, Vec<String>)> {
+pub(crate) fn csv_reader(path: &Path) -> Result<(csv::Reader<std::fs::File>, Vec<String>)> {
     let file = std::fs::File::open(path).map_err(|e| io_err(path, e, ""))?;
     let mut r = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
@@ -378,7 +378,7 @@ fn csv_reader(path: &Path) -> Result<(csv::Reader<std::fs::File>, Vec<String>)> 
     Ok((r, header))
 }
 
-fn csv_err(path: &Path, e: csv::Error) -> EvalError {
+pub(crate) fn csv_err(path: &Path, e: csv::Error) -> EvalError {
     match e.position() {
         Some(p) => EvalError::Line {
             path: path.to_path_buf(),

@@ -1,7 +1,8 @@
 //! Real data: the paper's own result files must reproduce `testset/paper_metrics_dev_trials.csv`.
 
 use acinonyx_eval::{
-    evaluate, metrics, read_paper_json, read_trajectory, EvaluateArgs, ReadOptions,
+    evaluate, metrics, read_paper_json, read_paper_metrics, read_trajectory, testset_trials,
+    EvaluateArgs, ReadOptions,
 };
 use std::path::{Path, PathBuf};
 
@@ -14,13 +15,7 @@ fn data_dir() -> PathBuf {
 }
 
 fn trials() -> Vec<PathBuf> {
-    let mut t: Vec<PathBuf> = std::fs::read_dir(data_dir().join("testset"))
-        .expect("testset directory")
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.join("metadata.json").is_file())
-        .collect();
-    t.sort();
-    t
+    testset_trials(&data_dir().join("testset")).unwrap()
 }
 
 fn json(path: &Path) -> serde_json::Value {
@@ -41,27 +36,17 @@ fn args(reference: PathBuf, estimate: PathBuf) -> EvaluateArgs {
 #[test]
 #[ignore = "real data: needs ../shared/data"]
 fn reproduces_the_papers_dev_trial_metrics() {
-    let csv_path = data_dir().join("testset/paper_metrics_dev_trials.csv");
-    let mut rd = csv::Reader::from_path(&csv_path).unwrap();
-    let h = rd.headers().unwrap().clone();
-    let col = |name: &str| h.iter().position(|c| c == name).unwrap();
-    let (ct, cm, cn) = (col("trial"), col("method"), col("n_frames"));
-    let cols = [
-        col("mpe_mm"),
-        col("mpjpe_mm"),
-        col("cve_mps"),
-        col("smoothness_mm"),
-    ];
+    let rows =
+        read_paper_metrics(&data_dir().join("testset/paper_metrics_dev_trials.csv")).unwrap();
     let tol = [0.1, 0.1, 0.01, 0.1];
     let mut worst = [0.0f64; 4];
     let mut checked = 0;
-    for rec in rd.records() {
-        let rec = rec.unwrap();
+    for row in &rows {
         let trial = trials()
             .into_iter()
-            .find(|t| json(&t.join("metadata.json"))["trial"] == rec[ct])
-            .unwrap_or_else(|| panic!("no folder for trial {}", &rec[ct]));
-        let method = rec[cm].strip_prefix("mono_").unwrap();
+            .find(|t| json(&t.join("metadata.json"))["trial"] == row.trial.as_str())
+            .unwrap_or_else(|| panic!("no folder for trial {}", row.trial));
+        let method = row.method.strip_prefix("mono_").unwrap();
         let reference = trial.join("reference");
         let r = evaluate(&args(
             reference.join("gt_multiview.json"),
@@ -69,23 +54,25 @@ fn reproduces_the_papers_dev_trial_metrics() {
         ))
         .unwrap();
         let m = &r.metrics;
-        assert_eq!(m.n_frames.to_string(), &rec[cn]);
+        assert_eq!(m.n_frames, row.n_frames);
         assert_eq!(m.n_markers, 24);
         let got = [m.mpe_mm, m.mpjpe_mm, m.cve_mps, m.smoothness_mm].map(|v| v.expect("computed"));
         println!(
             "{:<32} {:<14} MPE {:9.4} MPJPE {:9.4} CVE {:7.4} smooth {:8.4}",
-            &rec[ct], method, got[0], got[1], got[2], got[3]
+            row.trial, method, got[0], got[1], got[2], got[3]
         );
+        let want = [row.mpe_mm, row.mpjpe_mm, row.cve_mps, row.smoothness_mm];
+        let names = ["mpe_mm", "mpjpe_mm", "cve_mps", "smoothness_mm"];
         for i in 0..4 {
-            let want: f64 = rec[cols[i]].parse().unwrap();
-            let d = (got[i] - want).abs();
+            let d = (got[i] - want[i]).abs();
             worst[i] = worst[i].max(d);
             assert!(
                 d <= tol[i],
-                "{} {method}: {} = {} but the paper has {want}",
-                &rec[ct],
-                h.get(cols[i]).unwrap(),
-                got[i]
+                "{} {method}: {} = {} but the paper has {}",
+                row.trial,
+                names[i],
+                got[i],
+                want[i]
             );
         }
         checked += 1;

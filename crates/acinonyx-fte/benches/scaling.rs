@@ -190,15 +190,13 @@ fn lily(bin: &Path, lily: &Path, label: &str, extra: &[&str]) {
 /// CLI from the paper's training set: median and largest wall time of 5 runs each.
 fn testset_monocular(bin: &Path, data: &Path) {
     let testset = data.join("testset");
-    let Ok(entries) = std::fs::read_dir(&testset) else {
-        println!("\ntest set: skipped ({} not found)", testset.display());
-        return;
+    let trials = match acinonyx_eval::testset_trials(&testset) {
+        Ok(t) => t,
+        Err(e) => {
+            println!("\ntest set: skipped ({e})");
+            return;
+        }
     };
-    let mut trials: Vec<PathBuf> = entries
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.join("metadata.json").is_file())
-        .collect();
-    trials.sort();
     let prior =
         std::env::temp_dir().join(format!("acinonyx-bench-prior-{}.json", std::process::id()));
     let t = Instant::now();
