@@ -802,7 +802,8 @@ fn rigid_trunk_terms(
                 })
                 .collect();
             Ok((!obs.is_empty()).then(|| RigidTrunk {
-                camera: input.cameras[0].clone(),
+                cameras: input.cameras.clone(),
+                camera: 0,
                 extrinsics: ext[0],
                 offsets: offsets.clone(),
                 obs,

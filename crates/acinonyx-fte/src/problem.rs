@@ -274,13 +274,15 @@ impl CostFunction for SideSlip {
 /// pixel error in one camera, as [`FrameMeasurements`].
 #[derive(Clone)]
 pub struct RigidTrunk {
-    /// The camera.
-    pub camera: Camera,
+    /// The cameras (shared, not copied per frame: a rotating camera carries its pose table).
+    pub cameras: Arc<Vec<Camera>>,
+    /// Which of them sees these observations.
+    pub camera: usize,
     /// Its pose at this frame.
     pub extrinsics: Extrinsics,
     /// Marker offsets (heading 0), indexed by `Obs::marker`.
     pub offsets: Arc<Vec<[f64; 3]>>,
-    /// Observations (camera index ignored).
+    /// Observations (their camera index is ignored: all are `camera`'s).
     pub obs: Vec<Obs>,
 }
 
@@ -296,7 +298,7 @@ impl CostFunction for RigidTrunk {
             let v = self.offsets[o.marker];
             let rv = [c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]];
             let w = [x[0] + rv[0], x[1] + rv[1], x[2] + rv[2]];
-            match self.camera.project_with_jacobian(&self.extrinsics, w) {
+            match self.cameras[self.camera].project_with_jacobian(&self.extrinsics, w) {
                 Some((uv, dj)) => {
                     r[2 * i] = o.weight * (uv[0] - o.uv[0]);
                     r[2 * i + 1] = o.weight * (uv[1] - o.uv[1]);

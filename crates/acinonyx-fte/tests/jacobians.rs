@@ -291,7 +291,8 @@ fn rigid_trunk_and_rigid_side_slip() {
                 })
                 .collect();
             let cost = RigidTrunk {
-                camera: cam,
+                cameras: Arc::new(vec![cam]),
+                camera: 0,
                 extrinsics: ext,
                 offsets: offsets.clone(),
                 obs,
