@@ -13,6 +13,7 @@
 use acinonyx_eval::{metrics, read_trajectory, ReadOptions, Trajectory};
 use acinonyx_fte::priors::{add_priors, PriorTerms};
 use acinonyx_fte::{Input, Options};
+use acinonyx_plot::FONT;
 use acinonyx_prior::Prior;
 use anyhow::{Context, Result};
 use clap::Parser;
@@ -222,7 +223,7 @@ fn chart(path: &Path, bars: &[(String, Row)]) -> Result<()> {
     for (area, (title, f)) in panels.iter().zip(metric) {
         let top = bars.iter().map(|b| f(&b.1)).fold(0.0, f64::max) * 1.15;
         let mut c = ChartBuilder::on(area)
-            .caption(title, ("sans-serif", 18))
+            .caption(title, (FONT, 18))
             .margin(10)
             .x_label_area_size(70)
             .y_label_area_size(50)
@@ -234,11 +235,7 @@ fn chart(path: &Path, bars: &[(String, Row)]) -> Result<()> {
                 SegmentValue::CenterOf(i) => bars.get(*i).map_or(String::new(), |b| b.0.clone()),
                 _ => String::new(),
             })
-            .x_label_style(
-                ("sans-serif", 12)
-                    .into_font()
-                    .transform(FontTransform::Rotate90),
-            )
+            .x_label_style((FONT, 12).into_font().transform(FontTransform::Rotate90))
             .draw()?;
         c.draw_series(bars.iter().enumerate().map(|(i, (name, r))| {
             let colour = if name.starts_with("paper") {
@@ -429,7 +426,7 @@ fn main() -> Result<()> {
         .with_context(|| format!("{}: cannot create", a.out.display()))?;
     std::fs::write(a.out.join("ablation.md"), &md)
         .with_context(|| format!("{}: cannot write", a.out.display()))?;
-    if acinonyx_tracksim::plot::font_available() {
+    if acinonyx_plot::font_available() {
         chart(&a.out.join("ablation.svg"), &bars)?;
         eprintln!("wrote {}", a.out.join("ablation.svg").display());
     } else {

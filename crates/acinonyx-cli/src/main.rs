@@ -378,7 +378,7 @@ fn reconstruct(a: &ReconstructArgs) -> Result<Reconstruction> {
             output::states_csv(&frames, &skeleton.coord_names(), q)?.into_bytes(),
         ));
     }
-    let plots = !a.no_plots && acinonyx_tracksim::plot::font_available();
+    let plots = !a.no_plots && acinonyx_plot::font_available();
     if !a.no_plots && !plots {
         eprintln!(
             "warning: no TrueType font found (set ACINONYX_FONT to a .ttf file); plots skipped"

@@ -2,6 +2,7 @@
 //! Everything is rendered in memory first and written only when complete, so an error leaves no
 //! partial output; non-finite numbers are written as empty fields and never as NaN.
 
+use acinonyx_plot::FONT;
 use anyhow::{bail, Context, Result};
 use plotters::prelude::*;
 use std::fmt::Write as _;
@@ -86,18 +87,18 @@ pub fn reprojection_svg(
         root.draw(&Text::new(
             "median reprojection error (px) per camera and marker",
             (10, 10),
-            ("sans-serif", 16),
+            (FONT, 16),
         ))
         .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
         let vmax = 30.0;
         for (c, cam) in cameras.iter().enumerate() {
             let x = 150 + 70 * c as i32;
-            root.draw(&Text::new(cam.clone(), (x + 10, 40), ("sans-serif", 13)))
+            root.draw(&Text::new(cam.clone(), (x + 10, 40), (FONT, 13)))
                 .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
             for (l, m) in markers.iter().enumerate() {
                 let y = 60 + 22 * l as i32;
                 if c == 0 {
-                    root.draw(&Text::new(m.to_string(), (10, y + 4), ("sans-serif", 12)))
+                    root.draw(&Text::new(m.to_string(), (10, y + 4), (FONT, 12)))
                         .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
                 }
                 let (color, label) = match meds[c][l] {
@@ -115,7 +116,7 @@ pub fn reprojection_svg(
                 root.draw(&Text::new(
                     label,
                     (x + 18, y + 4),
-                    ("sans-serif", 12).into_font().color(&WHITE),
+                    (FONT, 12).into_font().color(&WHITE),
                 ))
                 .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
             }
@@ -154,7 +155,7 @@ pub fn trajectory_svg(markers: &[&str], pos: &[Vec<Option<[f64; 3]>>]) -> Result
             (side, (0, 2), "side view (x–z, m)"),
         ] {
             let mut chart = ChartBuilder::on(&area)
-                .caption(title, ("sans-serif", 16))
+                .caption(title, (FONT, 16))
                 .margin(10)
                 .x_label_area_size(30)
                 .y_label_area_size(45)
@@ -184,7 +185,7 @@ pub fn trajectory_svg(markers: &[&str], pos: &[Vec<Option<[f64; 3]>>]) -> Result
                     .configure_series_labels()
                     .background_style(WHITE.mix(0.8))
                     .border_style(BLACK)
-                    .label_font(("sans-serif", 10))
+                    .label_font((FONT, 10))
                     .draw()
                     .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
             }

@@ -1,47 +1,18 @@
 //! PNG plots: horizontal-position histogram (rotating vs static) and angle/estimate/current traces.
 //!
-//! Text needs a TrueType font: the first of `$ACINONYX_FONT` and a few common system paths that exists is
-//! registered; without one the plots are drawn without text (axes, bars and lines only).
+//! Text needs a TrueType font ([`acinonyx_plot::font_available`]); without one the plots are drawn
+//! without text (axes, bars and lines only).
 
 use crate::metrics::{Summary, BINS};
 use crate::sim::TraceRow;
 use anyhow::{anyhow, Context, Result};
 use plotters::prelude::*;
 use std::path::Path;
-use std::sync::OnceLock;
 
-const FONT: &str = "sans-serif";
+use acinonyx_plot::{font_available, FONT};
 
 /// A trace line: legend name, colour, value accessor.
 type Line = (&'static str, RGBColor, fn(&TraceRow) -> f64);
-
-/// Register a TrueType font for plot text (once); false if none was found.
-pub fn font_available() -> bool {
-    static OK: OnceLock<bool> = OnceLock::new();
-    *OK.get_or_init(|| {
-        let mut paths: Vec<String> = std::env::var("ACINONYX_FONT").into_iter().collect();
-        paths.extend(
-            [
-                "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-                "/usr/share/fonts/TTF/DejaVuSans.ttf",
-                "/usr/share/fonts/dejavu/DejaVuSans.ttf",
-                "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
-                "/Library/Fonts/Arial.ttf",
-                "C:\\Windows\\Fonts\\arial.ttf",
-            ]
-            .map(String::from),
-        );
-        for p in paths {
-            if let Ok(bytes) = std::fs::read(&p) {
-                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-                if plotters::style::register_font(FONT, FontStyle::Normal, bytes).is_ok() {
-                    return true;
-                }
-            }
-        }
-        false
-    })
-}
 
 fn err<E: std::fmt::Debug>(path: &Path) -> impl Fn(E) -> anyhow::Error + '_ {
     move |e| anyhow!("drawing {}: {e:?}", path.display())
