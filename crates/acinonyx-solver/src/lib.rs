@@ -571,7 +571,7 @@ impl Problem {
             }
         };
         let mut ws = StepWorkspace {
-            hd: vec![0.0; nnz],
+            saved: Vec::new(),
             l_values: vec![0.0; sym_llt.len_val()],
             scratch: MemBuffer::new(StackReq::any_of(&[
                 sym_llt.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
@@ -648,13 +648,12 @@ impl Problem {
                 pat: &pat,
                 upper: &upper,
                 diag_pos: &diag_pos,
-                h: &h,
                 g: &g,
                 active: &active,
             };
             let tf = Instant::now();
             timing.factorisations += 1;
-            let step = system.solve(&mut ws, lambda);
+            let step = system.solve(&mut ws, lambda, &mut h);
             timing.linear_solver += tf.elapsed().as_secs_f64();
             let active_bounds = active.iter().filter(|&&a| a).count();
             let Some(delta) = step else {
@@ -967,9 +966,10 @@ fn default_threads() -> usize {
         .min(8)
 }
 
-/// Buffers of one damped solve: the damped matrix, the factor's values and faer's scratch.
+/// Buffers of one damped solve: the entries of H it changed, the factor's values and faer's scratch.
 struct StepWorkspace {
-    hd: Vec<f64>,
+    /// (position, value) of the entries of H a damped solve changed, to restore them.
+    saved: Vec<(usize, f64)>,
     l_values: Vec<f64>,
     scratch: MemBuffer,
 }
@@ -981,36 +981,43 @@ struct DampedSystem<'a> {
     pat: &'a Pattern,
     upper: &'a Transposed,
     diag_pos: &'a [usize],
-    h: &'a [f64],
     g: &'a [f64],
     active: &'a [bool],
 }
 
 impl DampedSystem<'_> {
     /// The step of (H + λ·diag(H)) δ = −g with the held variables fixed; None if the factorisation
-    /// fails or the step is not finite.
-    fn solve(&self, ws: &mut StepWorkspace, lambda: f64) -> Option<Vec<f64>> {
+    /// fails or the step is not finite. The damped matrix is formed in `h` itself and `h` restored
+    /// exactly afterwards (no copy of H per factorisation).
+    fn solve(&self, ws: &mut StepWorkspace, lambda: f64, h: &mut [f64]) -> Option<Vec<f64>> {
         let n = self.g.len();
-        let hd = &mut ws.hd;
-        hd.copy_from_slice(self.h);
+        // Every entry changed below, with its value: restored after the numeric factorisation.
+        let saved = &mut ws.saved;
+        saved.clear();
         for k in 0..n {
-            let d = self.h[self.diag_pos[k]];
-            hd[self.diag_pos[k]] = d + lambda * d.max(1e-9);
+            let d = h[self.diag_pos[k]];
+            saved.push((self.diag_pos[k], d));
+            h[self.diag_pos[k]] = d + lambda * d.max(1e-9);
         }
         let mut rhs: Vec<f64> = self.g.iter().map(|v| -v).collect();
         // A variable held at its bound: its row and column become the identity's.
         for k in (0..n).filter(|&k| self.active[k]) {
-            hd[self.pat.col_ptr[k]..self.pat.col_ptr[k + 1]].fill(0.0);
-            for &v in &self.upper.pos[self.upper.col_ptr[k]..self.upper.col_ptr[k + 1]] {
-                hd[v] = 0.0;
+            for v in self.pat.col_ptr[k] + 1..self.pat.col_ptr[k + 1] {
+                saved.push((v, h[v]));
+                h[v] = 0.0;
             }
-            hd[self.diag_pos[k]] = 1.0;
+            for &v in &self.upper.pos[self.upper.col_ptr[k]..self.upper.col_ptr[k + 1]] {
+                if v != self.diag_pos[k] {
+                    saved.push((v, h[v]));
+                    h[v] = 0.0;
+                }
+            }
+            h[self.diag_pos[k]] = 1.0;
             rhs[k] = 0.0;
         }
-        let mat = SparseColMatRef::new(self.symbolic, hd);
-        let llt = self
-            .llt
-            .factorize_numeric_llt::<f64>(
+        let factor = {
+            let mat = SparseColMatRef::new(self.symbolic, &*h);
+            self.llt.factorize_numeric_llt::<f64>(
                 &mut ws.l_values,
                 mat,
                 Side::Lower,
@@ -1019,7 +1026,12 @@ impl DampedSystem<'_> {
                 MemStack::new(&mut ws.scratch),
                 Default::default(),
             )
-            .ok()?;
+        };
+        // Undo in reverse order, so an entry changed twice gets its original value back.
+        for &(v, x) in saved.iter().rev() {
+            h[v] = x;
+        }
+        let llt = factor.ok()?;
         llt.solve_in_place_with_conj(
             Conj::No,
             MatMut::from_column_major_slice_mut(&mut rhs, n, 1),
