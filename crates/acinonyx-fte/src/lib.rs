@@ -32,7 +32,7 @@ use acinonyx_solver::{
 };
 use problem::{
     ConstantAcceleration, FrameMeasurements, MarkerTargets, Obs, RigidSideSlip, RigidTrunk,
-    SideSlip,
+    SideSlip, SparseRows,
 };
 use std::sync::Arc;
 use std::time::Instant;
@@ -847,7 +847,7 @@ fn rigid_trunk_fit(
         }
     }
     let fps2 = terms.fps * terms.fps;
-    let rows4 = Arc::new(identity);
+    let rows4 = Arc::new(SparseRows::from_dense(&identity));
     for n in 3..nf {
         p.add_residual_block(
             "model",
@@ -887,7 +887,7 @@ fn add_model(p: &mut Problem, input: &Input, blocks: &[usize]) -> Result<(), Fte
         .skeleton
         .model_map()
         .map_err(|e| FteError::Input(e.to_string()))?;
-    let (rows, sigma) = (Arc::new(rows), Arc::new(sigma));
+    let (rows, sigma) = (Arc::new(SparseRows::from_dense(&rows)), Arc::new(sigma));
     for n in 3..blocks.len() {
         p.add_residual_block(
             "model",

@@ -109,9 +109,43 @@ pub struct ConstantAcceleration {
     /// fps².
     pub fps2: f64,
     /// Linear map from coordinates to modelled quantities.
-    pub rows: Arc<Vec<Vec<f64>>>,
+    pub rows: Arc<SparseRows>,
     /// Model σ per quantity (> 0).
     pub sigma: Arc<Vec<f64>>,
+}
+
+/// The rows of a linear map by their non-zeros: (column, coefficient) in column order. A motion model's
+/// rows (a coordinate, or an absolute link angle as a sum along the chain) touch a few of the
+/// coordinates, and its residuals are evaluated at every trial point.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SparseRows {
+    rows: Vec<Vec<(usize, f64)>>,
+}
+
+impl SparseRows {
+    /// From dense rows (zeros dropped).
+    pub fn from_dense(rows: &[Vec<f64>]) -> Self {
+        SparseRows {
+            rows: rows
+                .iter()
+                .map(|r| {
+                    r.iter()
+                        .enumerate()
+                        .filter(|(_, a)| **a != 0.0)
+                        .map(|(c, &a)| (c, a))
+                        .collect()
+                })
+                .collect(),
+        }
+    }
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.rows.len()
+    }
+    /// Whether there are no rows.
+    pub fn is_empty(&self) -> bool {
+        self.rows.is_empty()
+    }
 }
 
 const THIRD_DIFF: [f64; 4] = [-1.0, 3.0, -3.0, 1.0];
@@ -125,18 +159,19 @@ impl CostFunction for ConstantAcceleration {
     }
     fn evaluate(&self, params: &[&[f64]], r: &mut [f64], jac: Option<&mut [Vec<f64>]>) -> bool {
         let p = params[0].len();
-        for (i, row) in self.rows.iter().enumerate() {
+        for (i, row) in self.rows.rows.iter().enumerate() {
             let d: f64 = (0..4)
-                .map(|k| THIRD_DIFF[k] * row.iter().zip(params[k]).map(|(a, b)| a * b).sum::<f64>())
+                .map(|k| THIRD_DIFF[k] * row.iter().map(|&(c, a)| a * params[k][c]).sum::<f64>())
                 .sum();
             r[i] = d * self.fps2 / self.sigma[i];
         }
         if let Some(j) = jac {
             for (k, jk) in j.iter_mut().enumerate() {
-                for (i, row) in self.rows.iter().enumerate() {
+                jk.fill(0.0);
+                for (i, row) in self.rows.rows.iter().enumerate() {
                     let f = THIRD_DIFF[k] * self.fps2 / self.sigma[i];
-                    for c in 0..p {
-                        jk[i * p + c] = f * row[c];
+                    for &(c, a) in row {
+                        jk[i * p + c] = f * a;
                     }
                 }
             }

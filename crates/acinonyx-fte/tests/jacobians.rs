@@ -6,7 +6,7 @@
 use acinonyx_camera::{Camera, ModelHint};
 use acinonyx_fte::problem::{
     ConstantAcceleration, FrameMeasurements, MarkerTargets, Obs, RigidSideSlip, RigidTrunk,
-    SideSlip, BEHIND_CAMERA_RESIDUAL,
+    SideSlip, SparseRows, BEHIND_CAMERA_RESIDUAL,
 };
 use acinonyx_model::{acinoset, cheetah24, Skeleton};
 use acinonyx_solver::{check_jacobians, CostFunction};
@@ -183,7 +183,7 @@ fn constant_acceleration_both_skeletons() {
         let n_rows = rows.len();
         let cost = ConstantAcceleration {
             fps2: 120.0 * 120.0,
-            rows: Arc::new(rows),
+            rows: Arc::new(SparseRows::from_dense(&rows)),
             sigma: Arc::new(sigma),
         };
         assert_eq!(cost.num_residuals(), n_rows);
