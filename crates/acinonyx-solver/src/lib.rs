@@ -1002,9 +1002,10 @@ impl DampedSystem<'_> {
         let mut rhs: Vec<f64> = self.g.iter().map(|v| -v).collect();
         // A variable held at its bound: its row and column become the identity's.
         for k in (0..n).filter(|&k| self.active[k]) {
-            for v in self.pat.col_ptr[k] + 1..self.pat.col_ptr[k + 1] {
-                saved.push((v, h[v]));
-                h[v] = 0.0;
+            let below = self.pat.col_ptr[k] + 1..self.pat.col_ptr[k + 1];
+            for (v, x) in below.clone().zip(&mut h[below]) {
+                saved.push((v, *x));
+                *x = 0.0;
             }
             for &v in &self.upper.pos[self.upper.col_ptr[k]..self.upper.col_ptr[k + 1]] {
                 if v != self.diag_pos[k] {
