@@ -1526,46 +1526,41 @@ mod tests {
                 }
             })
             .collect();
-        let hs: Vec<f64> = (0..n)
-            .map(|i| (0..n).map(|j| dense[i][j] * step[j]).sum())
-            .collect();
-        let direct = -(dot(&g, &step) + 0.5 * dot(&step, &hs));
+        // The model value −(gᵀs + ½sᵀHs) with the dense H, and the function under test.
+        let direct = |s: &[f64]| {
+            let hs: Vec<f64> = (0..n)
+                .map(|i| (0..n).map(|j| dense[i][j] * s[j]).sum())
+                .collect();
+            -(dot(&g, s) + 0.5 * dot(s, &hs))
+        };
         let mut scratch = Clamped::new(n);
-        let fast = predicted_decrease(
-            &pat,
-            &h,
-            &g,
-            &diag_pos,
-            lambda,
-            &delta,
-            &step,
-            |k| clamp.contains(&k),
-            &mut scratch,
-        );
-        assert!(
-            (fast - direct).abs() < 1e-12 * direct.abs().max(1.0),
-            "{fast} vs {direct}"
-        );
-        // Unclamped: the same formula without the correction.
-        let hd: Vec<f64> = (0..n)
-            .map(|i| (0..n).map(|j| dense[i][j] * delta[j]).sum())
-            .collect();
-        let direct = -(dot(&g, &delta) + 0.5 * dot(&delta, &hd));
-        let fast = predicted_decrease(
-            &pat,
-            &h,
-            &g,
-            &diag_pos,
-            lambda,
-            &delta,
-            &delta,
-            |_| false,
-            &mut scratch,
-        );
-        assert!(
-            (fast - direct).abs() < 1e-12 * direct.abs().max(1.0),
-            "{fast} vs {direct}"
-        );
+        let mut fast = |s: &[f64], is_clamped: &dyn Fn(usize) -> bool| {
+            predicted_decrease(
+                &pat,
+                &h,
+                &g,
+                &diag_pos,
+                lambda,
+                &delta,
+                s,
+                is_clamped,
+                &mut scratch,
+            )
+        };
+        // Clamped, and unclamped (s = δ: the same formula without the correction).
+        for (s, want, got) in [
+            (
+                "clamped",
+                direct(&step),
+                fast(&step, &|k| clamp.contains(&k)),
+            ),
+            ("unclamped", direct(&delta), fast(&delta, &|_| false)),
+        ] {
+            assert!(
+                (got - want).abs() < 1e-12 * want.abs().max(1.0),
+                "{s}: {got} vs {want}"
+            );
+        }
         assert!(scratch.mask.iter().all(|m| !m), "mask left clean");
     }
 }
