@@ -529,55 +529,8 @@ impl Problem {
         // H's lower triangle as faer sees it: a view of the pattern, not a copy.
         let symbolic =
             SymbolicSparseColMatRef::<usize>::new_checked(n, n, &pat.col_ptr, None, &pat.row_idx);
-        // Frames are added in time order, so the natural order of a block-banded matrix has no fill-in
-        // beyond the band and spares faer a permutation of H on every refactorisation (its symbolic
-        // analysis in natural order reads the upper triangle: the transposed pattern, same structure).
-        // AMD is kept when it fills much less (blocks added out of order, global parameters).
-        // The transposed pattern (the upper triangle): column k lists the entries whose row is k.
-        let mut upper = transpose_pattern(&pat, n);
-        let sym_llt = {
-            // The upper triangle's row indices serve only this analysis (the damped solves use its
-            // column pointers and positions): moved, not copied.
-            let natural = SymbolicSparseColMat::<usize>::new_checked(
-                n,
-                n,
-                upper.col_ptr.clone(),
-                None,
-                std::mem::take(&mut upper.row_idx),
-            );
-            let nat = factorize_symbolic_cholesky(
-                natural.as_ref(),
-                Side::Upper,
-                SymmetricOrdering::Identity,
-                Default::default(),
-            )
-            .expect("symbolic Cholesky of a valid pattern");
-            // Natural order fills (almost) nothing: no need to compare with AMD.
-            if nat.len_val() as f64 <= 1.2 * nnz as f64 {
-                nat
-            } else {
-                let amd = factorize_symbolic_cholesky(
-                    symbolic,
-                    Side::Lower,
-                    SymmetricOrdering::Amd,
-                    Default::default(),
-                )
-                .expect("symbolic Cholesky of a valid pattern");
-                if nat.len_val() as f64 <= 1.5 * amd.len_val() as f64 {
-                    nat
-                } else {
-                    amd
-                }
-            }
-        };
-        let mut ws = StepWorkspace {
-            saved: Vec::new(),
-            l_values: vec![0.0; sym_llt.len_val()],
-            scratch: MemBuffer::new(StackReq::any_of(&[
-                sym_llt.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
-                sym_llt.solve_in_place_scratch::<f64>(1, Par::Seq),
-            ])),
-        };
+        let (upper, sym_llt) = analyse(&pat, symbolic);
+        let mut ws = StepWorkspace::new(&sym_llt);
         let mut h = vec![0.0; nnz];
         let mut g = vec![0.0; n];
         // JᵀJ of the constant blocks, assembled once and kept as its non-zeros (a motion model on
@@ -966,12 +919,76 @@ fn default_threads() -> usize {
         .min(8)
 }
 
+/// The transposed pattern and the symbolic Cholesky factorisation of H (lower triangle `symbolic`,
+/// pattern `pat`), computed once per solve. Frames are added in time order, so the natural order of a
+/// block-banded matrix has no fill-in beyond the band and spares faer a permutation of H on every
+/// refactorisation (its symbolic analysis in natural order reads the upper triangle: the transposed
+/// pattern, same structure). AMD is kept when it fills much less (blocks added out of order, global
+/// parameters).
+fn analyse(
+    pat: &Pattern,
+    symbolic: SymbolicSparseColMatRef<'_, usize>,
+) -> (
+    Transposed,
+    faer::sparse::linalg::cholesky::SymbolicCholesky<usize>,
+) {
+    let n = pat.col_ptr.len() - 1;
+    let nnz = pat.row_idx.len();
+    // The upper triangle: column k lists the entries whose row is k.
+    let mut upper = transpose_pattern(pat, n);
+    // Its row indices serve only this analysis (the damped solves use its column pointers and
+    // positions): moved, not copied.
+    let natural = SymbolicSparseColMat::<usize>::new_checked(
+        n,
+        n,
+        upper.col_ptr.clone(),
+        None,
+        std::mem::take(&mut upper.row_idx),
+    );
+    let nat = factorize_symbolic_cholesky(
+        natural.as_ref(),
+        Side::Upper,
+        SymmetricOrdering::Identity,
+        Default::default(),
+    )
+    .expect("symbolic Cholesky of a valid pattern");
+    // Natural order fills (almost) nothing: no need to compare with AMD.
+    if nat.len_val() as f64 <= 1.2 * nnz as f64 {
+        return (upper, nat);
+    }
+    let amd = factorize_symbolic_cholesky(
+        symbolic,
+        Side::Lower,
+        SymmetricOrdering::Amd,
+        Default::default(),
+    )
+    .expect("symbolic Cholesky of a valid pattern");
+    if nat.len_val() as f64 <= 1.5 * amd.len_val() as f64 {
+        (upper, nat)
+    } else {
+        (upper, amd)
+    }
+}
+
 /// Buffers of one damped solve: the entries of H it changed, the factor's values and faer's scratch.
 struct StepWorkspace {
     /// (position, value) of the entries of H a damped solve changed, to restore them.
     saved: Vec<(usize, f64)>,
     l_values: Vec<f64>,
     scratch: MemBuffer,
+}
+
+impl StepWorkspace {
+    fn new(llt: &faer::sparse::linalg::cholesky::SymbolicCholesky<usize>) -> Self {
+        StepWorkspace {
+            saved: Vec::new(),
+            l_values: vec![0.0; llt.len_val()],
+            scratch: MemBuffer::new(StackReq::any_of(&[
+                llt.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
+                llt.solve_in_place_scratch::<f64>(1, Par::Seq),
+            ])),
+        }
+    }
 }
 
 /// The Gauss–Newton system of one linearisation, to be damped and solved.
@@ -1455,11 +1472,10 @@ mod tests {
         assert!(check_jacobians(&Rosen, &[&[0.3], &[0.7]], 1e-6) < 1e-6);
     }
 
-    #[test]
-    fn predicted_decrease_of_a_clamped_step_equals_the_model_with_h() {
-        // Blocks of 3, 2 and 3 unknowns, the first two coupled, the last alone: a pattern with a
-        // zero block pair (only the pattern is used: the cost functions are never evaluated). H: SPD
-        // values on it; a held variable (1), then δ from the damped system.
+    /// Blocks of 3, 2 and 3 unknowns, the first two coupled, the last alone: H's pattern (with a zero
+    /// block pair), its size and SPD values [`test_entry`] on it. Only the pattern of the problem is
+    /// used: its cost functions are never evaluated.
+    fn banded_test_system() -> (Pattern, usize, Vec<f64>) {
         let mut p = Problem::new();
         let b: Vec<usize> = [3, 2, 3]
             .iter()
@@ -1469,18 +1485,31 @@ mod tests {
         p.add_residual_block("t", Box::new(Target(vec![0.0; 3])), None, &[b[2]]);
         let pat = p.pattern();
         let n = 8;
-        let entry = |i: usize, j: usize| match (i < 5) == (j < 5) {
-            true => 1.0 / (1.0 + (i as f64 - j as f64).abs()) + if i == j { 2.0 } else { 0.0 },
-            false => 0.0,
-        };
-        let dense: Vec<Vec<f64>> = (0..n)
-            .map(|i| (0..n).map(|j| entry(i, j)).collect())
-            .collect();
         let h: Vec<f64> = (0..n)
             .flat_map(|j| {
                 let rows = &pat.row_idx[pat.col_ptr[j]..pat.col_ptr[j + 1]];
-                rows.iter().map(move |&i| entry(i, j))
+                rows.iter().map(move |&i| test_entry(i, j))
             })
+            .collect();
+        (pat, n, h)
+    }
+
+    /// Entry (i, j) of [`banded_test_system`]'s H (diagonally dominant, zero across the blocks).
+    fn test_entry(i: usize, j: usize) -> f64 {
+        match (i < 5) == (j < 5) {
+            true => 1.0 / (1.0 + (i as f64 - j as f64).abs()) + if i == j { 2.0 } else { 0.0 },
+            false => 0.0,
+        }
+    }
+
+    #[test]
+    fn predicted_decrease_of_a_clamped_step_equals_the_model_with_h() {
+        // H: SPD values on a pattern with a zero block pair; a held variable (1), then δ from the
+        // damped system.
+        let (pat, n, h) = banded_test_system();
+        let entry = test_entry;
+        let dense: Vec<Vec<f64>> = (0..n)
+            .map(|i| (0..n).map(|j| entry(i, j)).collect())
             .collect();
         let diag_pos: Vec<usize> = (0..n).map(|c| pat.col_ptr[c]).collect();
         let g: Vec<f64> = (0..n).map(|k| (k as f64 * 0.7).sin() - 0.2).collect();
@@ -1562,5 +1591,46 @@ mod tests {
             );
         }
         assert!(scratch.mask.iter().all(|m| !m), "mask left clean");
+    }
+
+    #[test]
+    fn damped_solve_holds_active_variables_and_leaves_h_as_it_was() {
+        let (pat, n, mut h) = banded_test_system();
+        let entry = test_entry;
+        let before = h.clone();
+        let symbolic =
+            SymbolicSparseColMatRef::<usize>::new_checked(n, n, &pat.col_ptr, None, &pat.row_idx);
+        let (upper, llt) = analyse(&pat, symbolic);
+        let mut ws = StepWorkspace::new(&llt);
+        let diag_pos: Vec<usize> = (0..n).map(|c| pat.col_ptr[c]).collect();
+        let g: Vec<f64> = (0..n).map(|k| (k as f64 * 0.7).sin() - 0.2).collect();
+        // Two held variables in the coupled block (their entries with each other are zeroed twice).
+        let active: Vec<bool> = (0..n).map(|k| k == 1 || k == 3).collect();
+        let lambda = 0.3;
+        let system = DampedSystem {
+            symbolic,
+            llt: &llt,
+            pat: &pat,
+            upper: &upper,
+            diag_pos: &diag_pos,
+            g: &g,
+            active: &active,
+        };
+        let delta = system.solve(&mut ws, lambda, &mut h).expect("SPD");
+        assert_eq!(h, before, "H restored bit for bit");
+        for i in 0..n {
+            if active[i] {
+                assert_eq!(delta[i], 0.0, "held variable {i} moved");
+                continue;
+            }
+            // Row i of (H + λ·diag(H)) δ + g over the free variables.
+            let r: f64 = (0..n)
+                .filter(|&j| !active[j])
+                .map(|j| entry(i, j) * delta[j])
+                .sum::<f64>()
+                + lambda * entry(i, i) * delta[i]
+                + g[i];
+            assert!(r.abs() < 1e-12, "row {i}: residual {r}");
+        }
     }
 }
