@@ -533,32 +533,10 @@ impl Problem {
         let mut ws = StepWorkspace::new(&sym_llt);
         let mut h = vec![0.0; nnz];
         let mut g = vec![0.0; n];
-        // JᵀJ of the constant blocks, assembled once and kept as its non-zeros (a motion model on
-        // coordinates fills a small part of its block pairs).
-        // (Assembled in h, which every linearisation overwrites.)
-        let constant = {
-            let hc = &mut h;
-            self.linearise(&pat, hc, &mut g, None);
-            let mut nz = vec![];
-            for j in 0..n {
-                let range = pat.col_ptr[j]..pat.col_ptr[j + 1];
-                for (v, (&x, &i)) in range
-                    .clone()
-                    .zip(hc[range.clone()].iter().zip(&pat.row_idx[range]))
-                {
-                    if x != 0.0 {
-                        nz.push((v, i, j, x));
-                    }
-                }
-            }
-            let mut c = ConstantPart {
-                nz,
-                b: vec![0.0; n],
-            };
-            let hx = c.times(&self.x);
-            c.b = g.iter().zip(&hx).map(|(a, b)| a - b).collect();
-            c
-        };
+        // JᵀJ of the constant blocks, assembled once (in h, which every linearisation overwrites) and
+        // kept as its non-zeros (a motion model on coordinates fills a small part of its block pairs).
+        self.linearise(&pat, &mut h, &mut g, None);
+        let constant = ConstantPart::new(&pat, &h, &g, &self.x);
         let mut lambda = opts.initial_damping;
         let mut nu = 2.0f64;
         let mut need_linearise = true;
@@ -934,17 +912,11 @@ fn analyse(
 ) {
     let n = pat.col_ptr.len() - 1;
     let nnz = pat.row_idx.len();
-    // The upper triangle: column k lists the entries whose row is k.
-    let mut upper = transpose_pattern(pat, n);
-    // Its row indices serve only this analysis (the damped solves use its column pointers and
-    // positions): moved, not copied.
-    let natural = SymbolicSparseColMat::<usize>::new_checked(
-        n,
-        n,
-        upper.col_ptr.clone(),
-        None,
-        std::mem::take(&mut upper.row_idx),
-    );
+    // The upper triangle: column k lists the entries whose row is k. Its row indices serve only this
+    // analysis (the damped solves use its column pointers and positions): moved, not copied.
+    let (upper, upper_rows) = transpose_pattern(pat, n);
+    let natural =
+        SymbolicSparseColMat::<usize>::new_checked(n, n, upper.col_ptr.clone(), None, upper_rows);
     let nat = factorize_symbolic_cholesky(
         natural.as_ref(),
         Side::Upper,
@@ -1068,6 +1040,27 @@ struct ConstantPart {
 }
 
 impl ConstantPart {
+    /// From the constant blocks' assembled H_c (`hc`, pattern order) and gradient `g` at `x`:
+    /// b_c = g − H_c·x.
+    fn new(pat: &Pattern, hc: &[f64], g: &[f64], x: &[f64]) -> Self {
+        let n = g.len();
+        let mut nz = vec![];
+        for j in 0..n {
+            let range = pat.col_ptr[j]..pat.col_ptr[j + 1];
+            for (v, (&h, &i)) in range
+                .clone()
+                .zip(hc[range.clone()].iter().zip(&pat.row_idx[range]))
+            {
+                if h != 0.0 {
+                    nz.push((v, i, j, h));
+                }
+            }
+        }
+        let mut c = ConstantPart { nz, b: Vec::new() };
+        let hx = c.times(x);
+        c.b = g.iter().zip(&hx).map(|(a, b)| a - b).collect();
+        c
+    }
     /// H_c·x (symmetric, from the lower triangle).
     fn times(&self, x: &[f64]) -> Vec<f64> {
         let mut y = vec![0.0; x.len()];
@@ -1090,16 +1083,15 @@ struct Pattern {
     pair_start: Vec<Vec<Option<usize>>>,
 }
 
-/// The pattern's transpose (the upper triangle in CSC), rows sorted, with each entry's position in the
-/// lower triangle's value array.
+/// The pattern's transpose (the upper triangle in CSC, rows sorted) as the damped solves use it: column
+/// pointers and each entry's position in the lower triangle's value array.
 struct Transposed {
     col_ptr: Vec<usize>,
-    /// (Moved into the symbolic analysis; empty after it.)
-    row_idx: Vec<usize>,
     pos: Vec<usize>,
 }
 
-fn transpose_pattern(pat: &Pattern, n: usize) -> Transposed {
+/// The transposed pattern and its row indices (which only the symbolic analysis needs).
+fn transpose_pattern(pat: &Pattern, n: usize) -> (Transposed, Vec<usize>) {
     let mut count = vec![0usize; n + 1];
     for &i in &pat.row_idx {
         count[i + 1] += 1;
@@ -1118,11 +1110,13 @@ fn transpose_pattern(pat: &Pattern, n: usize) -> Transposed {
             next[i] += 1;
         }
     }
-    Transposed {
-        col_ptr: count,
-        row_idx: rows,
-        pos,
-    }
+    (
+        Transposed {
+            col_ptr: count,
+            pos,
+        },
+        rows,
+    )
 }
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
