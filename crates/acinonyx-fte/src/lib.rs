@@ -742,10 +742,11 @@ fn monocular_init(
 }
 
 /// The terms of step 2 of [`monocular_init`], whatever its start: each frame's rigid-trunk measurement
-/// block (None without observations), the model σ of position and heading, the frame rate and the
-/// no-side-slip σ.
+/// block (None without observations), the constant-acceleration model of `[x, y, z, ψ]` (identity rows,
+/// σ of position and heading), the frame rate and the no-side-slip σ.
 struct RigidTrunkTerms {
     measurements: Vec<Option<RigidTrunk>>,
+    rows: Arc<SparseRows>,
     sigma: Arc<Vec<f64>>,
     fps: f64,
     side_sigma: f64,
@@ -810,8 +811,12 @@ fn rigid_trunk_terms(
             }))
         })
         .collect::<Result<_, FteError>>()?;
+    let identity: Vec<Vec<f64>> = (0..4)
+        .map(|i| (0..4).map(|j| if i == j { 1.0 } else { 0.0 }).collect())
+        .collect();
     Ok(RigidTrunkTerms {
         measurements,
+        rows: Arc::new(SparseRows::from_dense(&identity)),
         sigma: Arc::new(sigma),
         fps: input.fps,
         side_sigma: opts.monocular_side_slip.unwrap_or(DEFAULT_SIDE_SLIP_SIGMA),
@@ -826,9 +831,6 @@ fn rigid_trunk_fit(
     heading: f64,
 ) -> (f64, Vec<Vec<f64>>) {
     let nf = path.len();
-    let identity: Vec<Vec<f64>> = (0..4)
-        .map(|i| (0..4).map(|j| if i == j { 1.0 } else { 0.0 }).collect())
-        .collect();
     let mut p = Problem::new();
     p.set_threads(1);
     let blocks: Vec<usize> = path
@@ -847,13 +849,12 @@ fn rigid_trunk_fit(
         }
     }
     let fps2 = terms.fps * terms.fps;
-    let rows4 = Arc::new(SparseRows::from_dense(&identity));
     for n in 3..nf {
         p.add_residual_block(
             "model",
             Box::new(ConstantAcceleration {
                 fps2,
-                rows: rows4.clone(),
+                rows: terms.rows.clone(),
                 sigma: terms.sigma.clone(),
             }),
             None,
