@@ -198,9 +198,10 @@ pub fn run(a: &DemoArgs) -> Result<()> {
         .iter()
         .map(|r| r.iter().map(|p| Some(*p)).collect())
         .collect();
+    let marker_names: Vec<String> = names.iter().map(|s| s.to_string()).collect();
     files.push((
         "truth_positions.csv".into(),
-        crate::output::positions_csv(&frames, &names, &truth_opt),
+        acinonyx::output::positions_csv(&frames, &marker_names, &truth_opt),
     ));
     for (name, text) in &files {
         let p = trial.join(name);
@@ -281,6 +282,15 @@ pub fn run(a: &DemoArgs) -> Result<()> {
         "\ntri is AcinoSet's baseline: the mean of pairwise triangulations, without outlier rejection, so the \
          confident outliers' far-off pairs dominate its mean errors; the median shows its typical error."
     );
-    println!("\nresults in {} (positions.csv, states.csv, summary.json, reprojection.svg, trajectory.svg)", a.out.display());
+    for (tag, _, _, _) in &rows {
+        let dir = a.out.join(tag);
+        let mut names: Vec<String> = std::fs::read_dir(&dir)
+            .with_context(|| format!("{}: cannot list", dir.display()))?
+            .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
+            .collect();
+        names.sort();
+        println!("{}: {}", dir.display(), names.join(", "));
+    }
+    println!("the synthetic trial and its truth: {}", trial.display());
     Ok(())
 }

@@ -155,7 +155,7 @@ fn start_after_end() {
 fn frame_range_without_data() {
     let out = scratch("no-data");
     let e = reconstruct_fails(&out, &["--start", "5000", "--end", "5010"]);
-    assert!(e.contains("no detections") && e.contains("5000"), "{e}");
+    assert!(e.contains("no 2-D points") && e.contains("5000"), "{e}");
     // And it says which frames the trial has (the demo starts at 1000).
     assert!(e.contains("1000"), "{e}");
 }
@@ -322,4 +322,151 @@ fn prior_with_the_wrong_skeleton_is_a_clear_error() {
         e.contains("cheetah-24"),
         "must say which skeleton fits: {e}"
     );
+}
+
+/// A copy of the demo trial in a scratch folder `name`, returned with an output path beside it.
+fn trial_copy(name: &str) -> (PathBuf, PathBuf) {
+    let dir = scratch(name);
+    let trial = dir.join("trial");
+    copy_dir(&demo().0.join("trial"), &trial);
+    (trial, dir.join("out"))
+}
+
+/// Nothing of a failed run remains: no output folder, no staging folder beside it.
+fn assert_nothing_written(out: &Path) {
+    assert!(!out.exists(), "{} was written", out.display());
+    let parent = out.parent().unwrap();
+    for e in std::fs::read_dir(parent).unwrap() {
+        let n = e.unwrap().file_name().to_string_lossy().into_owned();
+        assert!(
+            !n.contains("partial"),
+            "{n} left behind in {}",
+            parent.display()
+        );
+    }
+}
+
+#[test]
+fn an_absurd_pixel_value_is_an_error_not_a_success() {
+    let (trial, out) = trial_copy("absurd-pixel");
+    let csv = trial.join("points2d/cam3.csv");
+    let body = std::fs::read_to_string(&csv).unwrap();
+    let mut lines: Vec<String> = body.lines().map(String::from).collect();
+    let k = lines.len() / 2;
+    let cells: Vec<&str> = lines[k].split(',').collect();
+    lines[k] = format!("{},{},1e155,{},{}", cells[0], cells[1], cells[3], cells[4]);
+    std::fs::write(&csv, lines.join("\n") + "\n").unwrap();
+    let e = fails(&[
+        "reconstruct",
+        trial.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(e.contains("cam3.csv") || e.contains("did not run"), "{e}");
+    assert_nothing_written(&out);
+}
+
+#[test]
+fn an_absurd_warm_start_is_an_error_naming_file_and_line() {
+    let (trial, out) = trial_copy("absurd-init");
+    let first = trial.parent().unwrap().join("first");
+    let o = acinonyx(&[
+        "reconstruct",
+        trial.to_str().unwrap(),
+        "--out",
+        first.to_str().unwrap(),
+        "--no-plots",
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let states = first.join("states.csv");
+    let body = std::fs::read_to_string(&states).unwrap();
+    let mut lines: Vec<String> = body.lines().map(String::from).collect();
+    let cells: Vec<&str> = lines[5].split(',').collect();
+    lines[5] = format!("{},1e308,{}", cells[0], cells[2..].join(","));
+    std::fs::write(&states, lines.join("\r\n")).unwrap();
+    let e = fails(&[
+        "reconstruct",
+        trial.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--init-states",
+        states.to_str().unwrap(),
+    ]);
+    assert!(
+        e.contains("states.csv") && e.contains("line 6") && e.contains("1e308"),
+        "{e}"
+    );
+    assert_nothing_written(&out);
+}
+
+#[test]
+fn a_reused_output_folder_holds_only_the_last_runs_files() {
+    let (trial, out) = trial_copy("reuse");
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "reconstruct",
+            trial.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        let o = acinonyx(&args);
+        assert!(o.status.success(), "{args:?}: {}", text(&o).1);
+    };
+    run(&[]);
+    assert!(out.join("states.csv").is_file());
+    std::fs::write(out.join("my-notes.txt"), "keep me").unwrap();
+    run(&["--method", "tri", "--no-plots"]);
+    assert!(
+        !out.join("states.csv").exists(),
+        "the FTE's states.csv survived a TRI run"
+    );
+    assert!(
+        !out.join("trajectory.svg").exists(),
+        "--no-plots left the old plots"
+    );
+    assert!(out.join("positions.csv").is_file() && out.join("summary.json").is_file());
+    assert_eq!(
+        std::fs::read_to_string(out.join("my-notes.txt")).unwrap(),
+        "keep me"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["method"], "tri");
+}
+
+#[test]
+fn a_failed_write_leaves_nothing_behind() {
+    // A file-size limit makes the writes fail part-way, as a full disk does.
+    let (trial, out) = trial_copy("full-disk");
+    let script = format!(
+        "trap '' XFSZ; ulimit -f 8; exec '{}' reconstruct '{}' --out '{}'",
+        env!("CARGO_BIN_EXE_acinonyx"),
+        trial.display(),
+        out.display()
+    );
+    let o = Command::new("sh").arg("-c").arg(&script).output().unwrap();
+    let (_, stderr) = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.starts_with("error: ") && stderr.contains("cannot write"),
+        "{stderr}"
+    );
+    assert_nothing_written(&out);
+}
+
+#[test]
+fn meaningless_options_are_errors() {
+    for (extra, expect) in [
+        (&["--outlier-px=-5"][..], "--outlier-px"),
+        (&["--cameras", "cam1,cam1"], "listed twice"),
+        (&["--cameras", ""], "--cameras"),
+        (&["--likelihood", "NaN"], "--likelihood"),
+        (&["--likelihood", "2"], "--likelihood"),
+    ] {
+        let out = scratch("meaningless").join("out");
+        let e = reconstruct_fails(&out, extra);
+        assert!(e.contains(expect), "{extra:?}: {e}");
+        assert_nothing_written(&out);
+    }
 }

@@ -1,0 +1,191 @@
+//! What a reconstruction can be asked to do, with the defaults the CLI documents.
+
+use anyhow::{bail, Result};
+use std::path::PathBuf;
+
+/// Reconstruction method.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Method {
+    /// Full trajectory estimation: the skeleton fitted to every keypoint of every frame at once.
+    #[default]
+    Fte,
+    /// AcinoSet's pairwise triangulation baseline (no skeleton fit, no states).
+    Tri,
+}
+
+impl Method {
+    /// The name used in `summary.json` and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Fte => "fte",
+            Method::Tri => "tri",
+        }
+    }
+}
+
+/// Options of [`crate::load_trial`] and [`crate::reconstruct`] (the CLI's `reconstruct` options).
+#[derive(Clone, Debug)]
+pub struct ReconstructOptions {
+    /// First video frame (inclusive); default the first frame with data. Clamped to the data.
+    pub start: Option<i64>,
+    /// Last video frame (inclusive); default the last frame with data. Clamped to the data.
+    pub end: Option<i64>,
+    /// Cameras to use by name (one = monocular); default all.
+    pub cameras: Option<Vec<String>>,
+    /// Skeleton: built-in name or file; default metadata.json's, else `acinoset`.
+    pub skeleton: Option<String>,
+    /// Animal whose link parameters the skeleton uses; default metadata.json's.
+    pub animal: Option<String>,
+    /// Method.
+    pub method: Method,
+    /// Frame rate (Hz) when metadata.json has none.
+    pub fps: Option<f64>,
+    /// Likelihood threshold: points at or below it are ignored (points without likelihood are kept).
+    pub likelihood: f64,
+    /// Iteration budget of the main solve; default [`acinonyx_fte::default_max_iterations`].
+    pub max_iterations: Option<usize>,
+    /// For points without likelihood: after a first solve, drop those reprojecting farther (px) and
+    /// solve again.
+    pub outlier_px: Option<f64>,
+    /// With one camera: σ (m/s) of the no-side-slip term; 0 = off.
+    pub side_slip: f64,
+    /// Data-driven prior file (`acinonyx prior train`).
+    pub prior: Option<PathBuf>,
+    /// With a prior: leave its pose term out.
+    pub no_pose_prior: bool,
+    /// With a prior: leave its motion term out.
+    pub no_motion_prior: bool,
+    /// Warm start from a states.csv instead of the data-driven initialisation.
+    pub init_states: Option<PathBuf>,
+}
+
+impl Default for ReconstructOptions {
+    fn default() -> Self {
+        ReconstructOptions {
+            start: None,
+            end: None,
+            cameras: None,
+            skeleton: None,
+            animal: None,
+            method: Method::Fte,
+            fps: None,
+            likelihood: 0.5,
+            max_iterations: None,
+            outlier_px: None,
+            side_slip: acinonyx_fte::DEFAULT_SIDE_SLIP_SIGMA,
+            prior: None,
+            no_pose_prior: false,
+            no_motion_prior: false,
+            init_states: None,
+        }
+    }
+}
+
+impl ReconstructOptions {
+    /// Reject option values that cannot mean anything, naming the option and what it expects.
+    pub fn validate(&self) -> Result<()> {
+        if let (Some(s), Some(e)) = (self.start, self.end) {
+            if s > e {
+                bail!("--start {s} is after --end {e}");
+            }
+        }
+        if let Some(cams) = &self.cameras {
+            if cams.is_empty() || cams.iter().any(|c| c.trim().is_empty()) {
+                bail!("--cameras: expected camera names separated by commas (e.g. cam1,cam3), got an empty name");
+            }
+            for (i, c) in cams.iter().enumerate() {
+                if cams[..i].contains(c) {
+                    bail!("--cameras: camera '{c}' is listed twice");
+                }
+            }
+        }
+        if !(self.likelihood.is_finite() && (0.0..1.0).contains(&self.likelihood)) {
+            bail!(
+                "--likelihood must be a threshold in [0, 1) (points at or below it are ignored), got {}",
+                self.likelihood
+            );
+        }
+        if let Some(fps) = self.fps {
+            if !(fps.is_finite() && fps > 0.0 && fps <= 100_000.0) {
+                bail!("--fps must be a frame rate in (0, 100000] Hz, got {fps}");
+            }
+        }
+        if let Some(px) = self.outlier_px {
+            if !(px.is_finite() && px > 0.0) {
+                bail!("--outlier-px must be a distance > 0 (px), got {px}");
+            }
+        }
+        if !(self.side_slip.is_finite() && self.side_slip >= 0.0) {
+            bail!(
+                "--side-slip must be a finite σ ≥ 0 (m/s), got {}",
+                self.side_slip
+            );
+        }
+        if self.method == Method::Tri {
+            let fte_only = [
+                (self.prior.is_some(), "--prior"),
+                (self.init_states.is_some(), "--init-states"),
+                (self.max_iterations.is_some(), "--max-iterations"),
+                (self.outlier_px.is_some(), "--outlier-px"),
+            ];
+            if let Some((_, name)) = fte_only.iter().find(|(set, _)| *set) {
+                bail!(
+                    "{name} applies to --method fte only (tri triangulates each frame on its own)"
+                );
+            }
+        }
+        if self.prior.is_none() && (self.no_pose_prior || self.no_motion_prior) {
+            bail!("--no-pose-prior and --no-motion-prior need --prior");
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn bad(f: impl FnOnce(&mut ReconstructOptions), expect: &str) {
+        let mut o = ReconstructOptions::default();
+        f(&mut o);
+        let e = o.validate().expect_err(expect).to_string();
+        assert!(e.contains(expect), "{e}");
+    }
+
+    #[test]
+    fn defaults_are_valid() {
+        ReconstructOptions::default().validate().unwrap();
+    }
+
+    #[test]
+    fn meaningless_values_are_rejected_by_name() {
+        bad(|o| o.outlier_px = Some(-5.0), "--outlier-px");
+        bad(|o| o.outlier_px = Some(f64::NAN), "--outlier-px");
+        bad(|o| o.likelihood = f64::NAN, "--likelihood");
+        bad(|o| o.likelihood = 2.0, "--likelihood");
+        bad(|o| o.likelihood = 1.0, "--likelihood");
+        bad(
+            |o| o.cameras = Some(vec!["cam1".into(), "cam1".into()]),
+            "listed twice",
+        );
+        bad(|o| o.cameras = Some(vec![String::new()]), "--cameras");
+        bad(|o| o.cameras = Some(vec![]), "--cameras");
+        bad(|o| o.side_slip = -1.0, "--side-slip");
+        bad(|o| o.fps = Some(0.0), "--fps");
+        bad(
+            |o| {
+                o.start = Some(10);
+                o.end = Some(5)
+            },
+            "after --end",
+        );
+        bad(
+            |o| {
+                o.method = Method::Tri;
+                o.prior = Some("p.json".into())
+            },
+            "--prior applies to --method fte",
+        );
+        bad(|o| o.no_pose_prior = true, "need --prior");
+    }
+}

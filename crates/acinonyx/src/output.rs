@@ -1,0 +1,227 @@
+//! Output folders: every file rendered in memory first, written into a temporary sibling folder, then
+//! moved into place; on any failure nothing remains. Non-finite numbers are written as empty fields,
+//! never as NaN.
+//!
+//! A reused output folder holds exactly the files of the last run: the files acinonyx writes have fixed
+//! names ([`OUTPUT_FILES`]); any of them that the new run does not write is removed, and every other
+//! file in the folder (a user's notes, exports under other names) is left alone.
+
+use crate::run::Reconstruction;
+use anyhow::{bail, Context, Result};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Every file name an acinonyx run may write into an output folder. Files with these names belong to
+/// acinonyx: a run removes those it did not write itself, so results of different runs never mix.
+pub const OUTPUT_FILES: &[&str] = &[
+    "positions.csv",
+    "states.csv",
+    "summary.json",
+    "reprojection.svg",
+    "trajectory.svg",
+    "uncertainty.csv",
+    "com.csv",
+    "torques.csv",
+    "grf.csv",
+    "contacts.json",
+    "torques.svg",
+    "grf.svg",
+    "report.html",
+];
+
+/// `frame,marker,x,y,z` in metres.
+pub fn positions_csv(frames: &[i64], markers: &[String], pos: &[Vec<Option<[f64; 3]>>]) -> String {
+    let mut s = String::from("frame,marker,x,y,z\n");
+    for (f, row) in frames.iter().zip(pos) {
+        for (m, p) in markers.iter().zip(row) {
+            match p {
+                Some(p) if p.iter().all(|v| v.is_finite()) => {
+                    writeln!(s, "{f},{m},{},{},{}", p[0], p[1], p[2]).unwrap()
+                }
+                _ => writeln!(s, "{f},{m},,,").unwrap(),
+            }
+        }
+    }
+    s
+}
+
+/// `frame` + one column per generalised coordinate.
+pub fn states_csv(frames: &[i64], names: &[String], q: &[Vec<f64>]) -> Result<String> {
+    let mut s = format!("frame,{}\n", names.join(","));
+    for (f, row) in frames.iter().zip(q) {
+        if row.iter().any(|v| !v.is_finite()) {
+            bail!("frame {f}: the solution has a non-finite coordinate; nothing written");
+        }
+        let cells: Vec<String> = row.iter().map(|v| format!("{v}")).collect();
+        writeln!(s, "{f},{}", cells.join(",")).unwrap();
+    }
+    Ok(s)
+}
+
+impl Reconstruction {
+    /// Every output file of this run, rendered: positions.csv, states.csv (FTE), summary.json and, with
+    /// `plots` (and a font), reprojection.svg and trajectory.svg.
+    pub fn files(&self, plots: bool) -> Result<Vec<(String, Vec<u8>)>> {
+        let mut files = vec![(
+            "positions.csv".to_string(),
+            positions_csv(&self.frames, &self.markers, &self.positions).into_bytes(),
+        )];
+        if let Some(q) = &self.states {
+            files.push((
+                "states.csv".into(),
+                states_csv(&self.frames, &self.coordinates, q)?.into_bytes(),
+            ));
+        }
+        if plots && acinonyx_plot::font_available() {
+            files.push((
+                "reprojection.svg".into(),
+                crate::plots::reprojection_svg(&self.cameras, &self.markers, &self.reprojection)?
+                    .into_bytes(),
+            ));
+            files.push((
+                "trajectory.svg".into(),
+                crate::plots::trajectory_svg(&self.markers, &self.positions)?.into_bytes(),
+            ));
+        }
+        files.push((
+            "summary.json".into(),
+            serde_json::to_vec_pretty(&self.summary)?,
+        ));
+        Ok(files)
+    }
+
+    /// Render every output file and write them into `dir` all-or-nothing ([`write_folder`]).
+    pub fn write(&self, dir: &Path, plots: bool) -> Result<()> {
+        write_folder(dir, &self.files(plots)?)
+    }
+}
+
+/// The temporary sibling a folder's new contents are written into before they move into place.
+fn staging_dir(dir: &Path) -> Result<PathBuf> {
+    let name = dir
+        .file_name()
+        .with_context(|| format!("{}: not a folder name", dir.display()))?
+        .to_string_lossy();
+    let parent = match dir.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    Ok(parent.join(format!(".{name}.acinonyx-partial-{}", std::process::id())))
+}
+
+/// Write `files` (names relative to `dir`) into `dir`: all of them into a temporary sibling folder first
+/// (so a full disk or any other failure leaves nothing behind, and `dir` as it was), then moved into
+/// place; files acinonyx wrote in an earlier run ([`OUTPUT_FILES`]) that this run does not write are
+/// removed. Other files in `dir` are not touched.
+pub fn write_folder(dir: &Path, files: &[(String, Vec<u8>)]) -> Result<()> {
+    if dir.exists() && !dir.is_dir() {
+        bail!("{}: exists and is not a folder", dir.display());
+    }
+    if let Some(parent) = dir.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent)
+            .with_context(|| format!("{}: cannot create", parent.display()))?;
+    }
+    let tmp = staging_dir(dir)?;
+    let _ = std::fs::remove_dir_all(&tmp);
+    let staged = (|| -> Result<()> {
+        std::fs::create_dir(&tmp).with_context(|| format!("{}: cannot create", tmp.display()))?;
+        for (name, data) in files {
+            let p = tmp.join(name);
+            if let Some(d) = p.parent() {
+                std::fs::create_dir_all(d)
+                    .with_context(|| format!("{}: cannot create", dir.join(name).display()))?;
+            }
+            std::fs::write(&p, data)
+                .with_context(|| format!("{}: cannot write", dir.join(name).display()))?;
+        }
+        Ok(())
+    })();
+    if let Err(e) = staged {
+        let _ = std::fs::remove_dir_all(&tmp);
+        return Err(e);
+    }
+    let moved = (|| -> Result<()> {
+        if !dir.exists() {
+            // A new folder appears whole.
+            return std::fs::rename(&tmp, dir)
+                .with_context(|| format!("{}: cannot create", dir.display()));
+        }
+        for (name, _) in files {
+            let target = dir.join(name);
+            if let Some(d) = target.parent() {
+                std::fs::create_dir_all(d)
+                    .with_context(|| format!("{}: cannot create", d.display()))?;
+            }
+            std::fs::rename(tmp.join(name), &target)
+                .with_context(|| format!("{}: cannot write", target.display()))?;
+        }
+        for stale in OUTPUT_FILES {
+            let p = dir.join(stale);
+            if p.is_file() && !files.iter().any(|(n, _)| n == stale) {
+                std::fs::remove_file(&p).with_context(|| {
+                    format!("{}: cannot remove the earlier run's file", p.display())
+                })?;
+            }
+        }
+        Ok(())
+    })();
+    let _ = std::fs::remove_dir_all(&tmp);
+    moved
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn files(names: &[&str]) -> Vec<(String, Vec<u8>)> {
+        names
+            .iter()
+            .map(|n| (n.to_string(), n.as_bytes().to_vec()))
+            .collect()
+    }
+
+    #[test]
+    fn a_reused_folder_holds_exactly_the_last_runs_files_and_the_users_own() {
+        let root = tempfile::tempdir().unwrap();
+        let out = root.path().join("out");
+        write_folder(
+            &out,
+            &files(&[
+                "positions.csv",
+                "states.csv",
+                "summary.json",
+                "trajectory.svg",
+            ]),
+        )
+        .unwrap();
+        std::fs::write(out.join("notes.txt"), "mine").unwrap();
+        write_folder(&out, &files(&["positions.csv", "summary.json"])).unwrap();
+        let mut names: Vec<String> = std::fs::read_dir(&out)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        assert_eq!(names, ["notes.txt", "positions.csv", "summary.json"]);
+        // Nothing is left beside the folder.
+        let siblings: Vec<_> = std::fs::read_dir(root.path()).unwrap().collect();
+        assert_eq!(siblings.len(), 1);
+    }
+
+    #[test]
+    fn a_failed_write_leaves_nothing() {
+        let root = tempfile::tempdir().unwrap();
+        let out = root.path().join("out");
+        // A file name that cannot be created (a folder of that name blocks it) fails the staging.
+        let bad = vec![
+            ("positions.csv".to_string(), b"x".to_vec()),
+            ("a/b".to_string(), b"x".to_vec()),
+            ("a".to_string(), b"x".to_vec()),
+        ];
+        assert!(write_folder(&out, &bad).is_err());
+        assert!(!out.exists());
+        assert_eq!(std::fs::read_dir(root.path()).unwrap().count(), 0);
+        assert!(write_folder(&root.path().join("f"), &files(&["x"])).is_ok());
+        std::fs::write(root.path().join("plain"), "x").unwrap();
+        assert!(write_folder(&root.path().join("plain"), &files(&["x"])).is_err());
+    }
+}

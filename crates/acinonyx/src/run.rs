@@ -1,0 +1,299 @@
+//! One reconstruction: the method's solve, the reprojection report and the run's summary.
+
+use crate::options::{Method, ReconstructOptions};
+use crate::trial::LoadedTrial;
+use acinonyx_fte::{priors, FteProblem, Options};
+use acinonyx_solver::{Summary, Termination};
+use anyhow::{bail, Context, Result};
+use serde_json::{json, Value};
+use std::time::Instant;
+
+/// Progress of a running reconstruction, for a progress bar or a callback.
+#[derive(Clone, Debug)]
+pub struct Progress {
+    /// Iterations done in the current solve.
+    pub iteration: usize,
+    /// The solve's iteration budget.
+    pub max_iterations: usize,
+    /// Objective after the latest iteration.
+    pub cost: f64,
+}
+
+/// The result of [`reconstruct`].
+#[derive(Clone, Debug)]
+pub struct Reconstruction {
+    /// Video frame numbers.
+    pub frames: Vec<i64>,
+    /// Marker names, in skeleton order.
+    pub markers: Vec<String>,
+    /// Marker positions per frame (world frame, m); `None` where the method placed no point.
+    pub positions: Vec<Vec<Option<[f64; 3]>>>,
+    /// Generalised coordinate names (states.csv's columns after `frame`).
+    pub coordinates: Vec<String>,
+    /// Generalised coordinates per frame (FTE only).
+    pub states: Option<Vec<Vec<f64>>>,
+    /// Camera names.
+    pub cameras: Vec<String>,
+    /// Reprojection errors of the used observations: (camera, marker, px).
+    pub reprojection: Vec<(usize, usize, f64)>,
+    /// Everything summary.json holds.
+    pub summary: Value,
+}
+
+/// Run the reconstruction `opts.method` on a loaded trial. `progress` is called after every solver
+/// iteration.
+pub fn reconstruct(
+    trial: &LoadedTrial,
+    opts: &ReconstructOptions,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<Reconstruction> {
+    opts.validate()?;
+    let t0 = Instant::now();
+    let input = &trial.input;
+    let skeleton = &trial.skeleton;
+    let mut options = Options {
+        likelihood_threshold: opts.likelihood,
+        monocular_side_slip: (opts.side_slip > 0.0).then_some(opts.side_slip),
+        ..Default::default()
+    };
+    // One camera with the pose prior (and no warm start): the limbs start in the prior's mode.
+    let seeded = input.cameras.len() == 1
+        && opts.prior.is_some()
+        && !opts.no_pose_prior
+        && opts.init_states.is_none();
+    options.solver.max_iterations = opts
+        .max_iterations
+        .unwrap_or_else(|| acinonyx_fte::default_max_iterations(input.cameras.len(), seeded));
+
+    let (positions, states, mut summary) = match opts.method {
+        Method::Tri => {
+            let tri = acinonyx_fte::triangulate(input, opts.likelihood)?;
+            let n_none = tri.iter().flatten().filter(|p| p.is_none()).count();
+            if n_none == tri.iter().map(Vec::len).sum::<usize>() {
+                bail!(
+                    "{}: no marker could be triangulated in any frame (fewer than two cameras saw each point above the likelihood threshold {})",
+                    trial.trial.dir.display(),
+                    opts.likelihood
+                );
+            }
+            let s = json!({"method": "tri", "solve_seconds": t0.elapsed().as_secs_f64(), "untriangulated_marker_frames": n_none});
+            (tri, None, s)
+        }
+        Method::Fte => {
+            let (q, s) = fte(trial, opts, &options, seeded, progress)?;
+            (q.0, Some(q.1), s)
+        }
+    };
+
+    // Reprojection statistics on the observations that pass the threshold.
+    let full_pos: Vec<Vec<[f64; 3]>> = positions
+        .iter()
+        .map(|r| r.iter().map(|p| p.unwrap_or([f64::NAN; 3])).collect())
+        .collect();
+    let errs: Vec<(usize, usize, f64)> =
+        acinonyx_fte::reprojection_errors(input, &full_pos, opts.likelihood)?
+            .into_iter()
+            .filter(|e| e.2.is_finite())
+            .collect();
+    let cameras = trial.trial.cameras.clone();
+    let all: Vec<f64> = errs.iter().map(|e| e.2).collect();
+    let per_cam: serde_json::Map<String, Value> = cameras
+        .iter()
+        .enumerate()
+        .map(|(c, name)| {
+            let v: Vec<f64> = errs.iter().filter(|e| e.0 == c).map(|e| e.2).collect();
+            let stats = acinonyx_fte::stats(&v).map_or(
+                json!(null),
+                |(m, mean, p90)| json!({"median": m, "mean": mean, "p90": p90, "n": v.len()}),
+            );
+            (name.clone(), stats)
+        })
+        .collect();
+    let reproj = match acinonyx_fte::stats(&all) {
+        Some((med, mean, p90)) => {
+            json!({"median": med, "mean": mean, "p90": p90, "n": all.len(), "per_camera": per_cam})
+        }
+        None => json!({"median": null, "mean": null, "p90": null, "n": 0, "per_camera": per_cam}),
+    };
+    let frames = input.frames.clone();
+    let obj = summary.as_object_mut().expect("summary is an object");
+    obj.insert("trial".into(), json!(trial.trial.dir.display().to_string()));
+    obj.insert("skeleton".into(), json!(skeleton.name()));
+    obj.insert("animal".into(), json!(trial.animal));
+    obj.insert("cameras".into(), json!(cameras));
+    obj.insert(
+        "frames".into(),
+        json!({"start": trial.start, "end": trial.end, "count": frames.len()}),
+    );
+    obj.insert("fps".into(), json!(trial.fps));
+    obj.insert("likelihood_threshold".into(), json!(opts.likelihood));
+    obj.insert("reprojection_px".into(), reproj);
+    obj.insert("load_seconds".into(), json!(trial.load_seconds));
+    obj.insert(
+        "total_seconds".into(),
+        json!(trial.load_seconds + t0.elapsed().as_secs_f64()),
+    );
+    Ok(Reconstruction {
+        frames,
+        markers: skeleton
+            .marker_names()
+            .iter()
+            .map(|s| s.to_string())
+            .collect(),
+        positions,
+        coordinates: skeleton
+            .coord_names()
+            .iter()
+            .map(|s| s.to_string())
+            .collect(),
+        states,
+        cameras,
+        reprojection: errs,
+        summary,
+    })
+}
+
+type FteResult = ((Vec<Vec<Option<[f64; 3]>>>, Vec<Vec<f64>>), Value);
+
+/// A solve that stopped without a solution is an error naming why.
+fn check_solved(s: &Summary, what: &str) -> Result<()> {
+    let why = match s.termination {
+        Termination::InvalidStart => Some(
+            "the starting point is outside the cost's domain (a non-finite residual: look for absurd values in the 2-D points, the calibration or --init-states)",
+        ),
+        Termination::NumericalFailure => Some("a Jacobian or gradient became non-finite"),
+        _ if !s.final_cost.is_finite() => Some("the objective is not finite"),
+        _ => None,
+    };
+    match why {
+        Some(why) => bail!("{what} did not run: {why}; nothing written"),
+        None => Ok(()),
+    }
+}
+
+fn fte(
+    trial: &LoadedTrial,
+    opts: &ReconstructOptions,
+    options: &Options,
+    seeded: bool,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<FteResult> {
+    let t0 = Instant::now();
+    let input = &trial.input;
+    let skeleton = &trial.skeleton;
+    let (q0, init_summary) = match &opts.init_states {
+        Some(p) => (
+            crate::states::read_states(p, skeleton, &input.frames)?,
+            None,
+        ),
+        None => acinonyx_fte::initialise(input, options)?,
+    };
+    let init_s = t0.elapsed().as_secs_f64();
+    let prior = match &opts.prior {
+        Some(p) => Some(
+            acinonyx_prior::Prior::read(p)
+                .with_context(|| format!("{}: cannot load the prior", p.display()))?,
+        ),
+        None => None,
+    };
+    let terms = priors::PriorTerms {
+        pose: !opts.no_pose_prior,
+        motion: !opts.no_motion_prior,
+        ..Default::default()
+    };
+    let add_priors = |fp: &mut FteProblem| -> Result<()> {
+        if let Some(prior) = &prior {
+            priors::add_priors(fp, skeleton, prior, &terms)?;
+        }
+        Ok(())
+    };
+    // One camera cannot place the limbs: start them in the pose prior's mode.
+    let mut q0 = q0;
+    if let Some(pr) = prior.as_ref().filter(|_| seeded) {
+        priors::seed_pose(&mut q0, skeleton, pr)?;
+    }
+    let mut fp = acinonyx_fte::build(input, options, &q0)?;
+    if fp.used == 0 {
+        bail!(
+            "{}: no 2-D point passes the likelihood threshold {} in frames {}..={}: nothing to fit",
+            trial.trial.dir.display(),
+            opts.likelihood,
+            trial.start,
+            trial.end
+        );
+    }
+    add_priors(&mut fp)?;
+    let ts = Instant::now();
+    let max = options.solver.max_iterations;
+    let mut s = fp.problem.solve_with_callback(&options.solver, |it| {
+        progress(&Progress {
+            iteration: it.iteration + 1,
+            max_iterations: max,
+            cost: it.cost,
+        })
+    });
+    check_solved(&s, "the solve")?;
+    let block_values = |fp: &FteProblem| -> Vec<Vec<f64>> {
+        fp.blocks
+            .iter()
+            .map(|&b| fp.problem.block(b).to_vec())
+            .collect()
+    };
+    let mut q = block_values(&fp);
+    let mut second_pass = None;
+    if let Some(px) = opts.outlier_px {
+        let pos: Vec<Vec<[f64; 3]>> = q.iter().map(|qf| skeleton.markers(qf)).collect();
+        let (input2, removed) = acinonyx_fte::without_gross_outliers(input, &pos, px)?;
+        fp = acinonyx_fte::build(&input2, options, &q)?;
+        if fp.used == 0 {
+            bail!("--outlier-px {px}: every 2-D point lies farther than {px} px from the first solution; nothing left to fit");
+        }
+        add_priors(&mut fp)?;
+        let s2 = fp.problem.solve(&options.solver);
+        check_solved(&s2, "the second solve (--outlier-px)")?;
+        second_pass =
+            Some(json!({"outlier_px": px, "removed_points": removed, "iterations": s2.iterations}));
+        q = block_values(&fp);
+        s = s2;
+    }
+    if let Some((f, _)) = q
+        .iter()
+        .enumerate()
+        .find(|(_, qf)| qf.iter().any(|v| !v.is_finite()))
+    {
+        bail!(
+            "frame {}: the solution has a non-finite coordinate; nothing written",
+            input.frames[f]
+        );
+    }
+    let pos: Vec<Vec<Option<[f64; 3]>>> = q
+        .iter()
+        .map(|qf| skeleton.markers(qf).into_iter().map(Some).collect())
+        .collect();
+    let (m_model, m_meas) =
+        acinonyx_fte::acinoset_objective(input, &q, opts.likelihood, &options.loss)?;
+    let sj = json!({
+        "method": "fte",
+        "prior": opts.prior.as_ref().map(|p| json!({"file": p.display().to_string(), "pose": !opts.no_pose_prior, "motion": !opts.no_motion_prior})),
+        "iterations": s.iterations,
+        "max_iterations": max,
+        "accepted_steps": s.accepted_steps,
+        "stop_reason": s.termination,
+        "init_seconds": init_s,
+        "init_iterations": init_summary.as_ref().map(|x| x.iterations),
+        "solve_seconds": ts.elapsed().as_secs_f64(),
+        "solver_timing": s.timing,
+        "final_cost": s.final_cost,
+        "initial_cost": s.initial_cost,
+        "final_cost_per_term": s.term_costs.iter().map(|(k, v)| (k.clone(), json!(v))).collect::<serde_json::Map<_, _>>(),
+        "acinoset_objective": {"total": m_model + m_meas, "model": m_model, "measurement": m_meas,
+            "note": "AcinoSet's cost evaluated on this trajectory: ρ(0) offset of every ignored point included, dx/ddx by backward differences"},
+        "observations_used": fp.used,
+        "observations_below_threshold": fp.dropped,
+        "outlier_pass": second_pass,
+        "unknowns": s.num_parameters,
+        "residuals": s.num_residuals,
+        "solver_log": s.log.iter().map(|i| json!({"iteration": i.iteration, "cost": i.cost, "damping": i.damping, "accepted": i.accepted, "active_bounds": i.active_bounds})).collect::<Vec<_>>(),
+    });
+    Ok(((pos, q), sj))
+}
