@@ -19,6 +19,7 @@
 
 use crate::{FteError, FteProblem};
 use acinonyx_model::Skeleton;
+use acinonyx_prior::motion::{relative_to, relative_to_jacobian, MotionFrame, BASE_X, BASE_Y};
 use acinonyx_prior::{MotionPrior, PosePrior, Prior, COORD_NAMES, N_COORDS, POSE_DIM, POSE_OFFSET};
 use acinonyx_solver::CostFunction;
 use std::sync::Arc;
@@ -174,7 +175,9 @@ impl CostFunction for ExactPosePriorBlock {
 }
 
 /// Linear-regression motion prior for frame `k` (parameter blocks: frames `k−W, …, k−1, k`, 28
-/// coordinates each). Residual `√w·s_p/σ_p`, `s = x_k − (Σ_lag W_lag x_{k−W+lag} + b)`.
+/// coordinates each). Residual `√w·s_p/σ_p`, `s = x'_k − (Σ_lag W_lag x'_{k−W+lag} + b)`, where `x'` is
+/// the state in the model's frame ([`MotionFrame`]): the state itself (absolute; the block is then
+/// linear), or relative to frame `k−1`'s position and heading.
 pub struct MotionPriorBlock {
     motion: Arc<MotionPrior>,
     weight: f64,
@@ -187,12 +190,16 @@ impl MotionPriorBlock {
     }
 }
 
+fn state_of(p: &[f64]) -> acinonyx_prior::State {
+    std::array::from_fn(|i| p[i])
+}
+
 impl CostFunction for MotionPriorBlock {
     fn num_residuals(&self) -> usize {
         N_COORDS
     }
     fn is_linear(&self) -> bool {
-        true
+        self.motion.frame() == MotionFrame::Absolute
     }
     fn evaluate(&self, params: &[&[f64]], r: &mut [f64], jac: Option<&mut [Vec<f64>]>) -> bool {
         let m = &self.motion;
@@ -200,31 +207,67 @@ impl CostFunction for MotionPriorBlock {
         let n_in = N_COORDS * win;
         let coef = m.coef();
         let sw = self.weight.sqrt();
+        let heading = m.frame() == MotionFrame::Heading;
+        // The states in the model's frame (oldest first, the target last).
+        let reference = state_of(params[win - 1]);
+        let states: Vec<acinonyx_prior::State> = params
+            .iter()
+            .map(|p| {
+                let x = state_of(p);
+                if heading {
+                    relative_to(&x, &reference)
+                } else {
+                    x
+                }
+            })
+            .collect();
+        let pred = m.regress(&states[..win]);
         for p in 0..N_COORDS {
-            let row = &coef[p * n_in..(p + 1) * n_in];
-            let pred: f64 = m.intercept()[p]
-                + (0..win)
-                    .map(|lag| {
-                        row[lag * N_COORDS..(lag + 1) * N_COORDS]
-                            .iter()
-                            .zip(params[lag])
-                            .map(|(c, x)| c * x)
-                            .sum::<f64>()
-                    })
-                    .sum::<f64>();
-            r[p] = sw * (params[win][p] - pred) / m.sigma()[p];
+            r[p] = sw * (states[win][p] - pred[p]) / m.sigma()[p];
         }
         if let Some(jac) = jac {
-            for (lag, jb) in jac.iter_mut().enumerate() {
-                jb.fill(0.0);
-                for p in 0..N_COORDS {
-                    let f = sw / m.sigma()[p];
-                    if lag == win {
-                        jb[p * N_COORDS + p] = f;
+            // ∂r_p/∂x'_lag[i] = f_p·(δ_{lag,win} δ_{pi} − W_p[lag][i]); then through the frame's map.
+            let f = |p: usize| sw / m.sigma()[p];
+            let dr_dstate = |p: usize, lag: usize, i: usize| -> f64 {
+                if lag == win {
+                    if p == i {
+                        f(p)
                     } else {
-                        let src = &coef[p * n_in + lag * N_COORDS..p * n_in + (lag + 1) * N_COORDS];
-                        for (d, c) in jb[p * N_COORDS..(p + 1) * N_COORDS].iter_mut().zip(src) {
-                            *d = -f * c;
+                        0.0
+                    }
+                } else {
+                    -f(p) * coef[p * n_in + lag * N_COORDS + i]
+                }
+            };
+            for (lag, jb) in jac.iter_mut().enumerate() {
+                for p in 0..N_COORDS {
+                    for i in 0..N_COORDS {
+                        jb[p * N_COORDS + i] = dr_dstate(p, lag, i);
+                    }
+                }
+            }
+            if heading {
+                // x'_lag depends on x_lag through a rotation of (x, y), and on the reference x_{k−1}:
+                // every block's own part first (the identity on (x, y) replaced by the rotation), then
+                // every lag's part through the reference, added to block k−1.
+                let parts: Vec<_> = (0..=win)
+                    .map(|lag| relative_to_jacobian(&state_of(params[lag]), &reference))
+                    .collect();
+                for (lag, (ds, _)) in parts.iter().enumerate() {
+                    for p in 0..N_COORDS {
+                        let row = &mut jac[lag][p * N_COORDS..(p + 1) * N_COORDS];
+                        row[BASE_X] = 0.0;
+                        row[BASE_Y] = 0.0;
+                        for &(o, c, v) in ds {
+                            row[c] += dr_dstate(p, lag, o) * v;
+                        }
+                    }
+                }
+                for (lag, (_, dref)) in parts.iter().enumerate() {
+                    for p in 0..N_COORDS {
+                        let row = &mut jac[win - 1][p * N_COORDS..(p + 1) * N_COORDS];
+                        for &(o, c, v) in dref {
+                            row[c] += dr_dstate(p, lag, o) * v;
                         }
                     }
                 }
@@ -550,6 +593,47 @@ mod tests {
         for i in 0..N_COORDS {
             let want = 2f64.sqrt() * (xs[3][i] - pred[i]) / m.sigma()[i];
             assert!((r[i] - want).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn heading_frame_motion_block_is_exact_and_invariant() {
+        let mut rng = Lcg(5);
+        let m = Arc::new(motion(&mut rng, 3).with_frame(MotionFrame::Heading));
+        let block = MotionPriorBlock::new(m.clone(), 2.0);
+        assert!(!block.is_linear());
+        let xs: Vec<Vec<f64>> = (0..4).map(|_| state(&mut rng)).collect();
+        let p: Vec<&[f64]> = xs.iter().map(|v| v.as_slice()).collect();
+        assert!(check_jacobians(&block, &p, 1e-6) < 1e-7);
+        let mut r = vec![0.0; N_COORDS];
+        assert!(block.evaluate(&p, &mut r, None));
+        let past: Vec<[f64; N_COORDS]> = xs[..3].iter().map(|v| state_of(v)).collect();
+        let pred = m.predict(&past);
+        // In the heading frame the residual is the relative error, turned by −ψ_{k−1}.
+        let rel = relative_to(&state_of(&xs[3]), &past[2]);
+        let rel_pred = relative_to(&pred, &past[2]);
+        for i in 0..N_COORDS {
+            let want = 2f64.sqrt() * (rel[i] - rel_pred[i]) / m.sigma()[i];
+            assert!((r[i] - want).abs() < 1e-9, "{i}: {} vs {want}", r[i]);
+        }
+        // Moving and turning the whole trajectory (and the ground) changes nothing.
+        let (a, dx, dy, dz) = (1.3f64, 7.0, -4.0, 0.2);
+        let moved: Vec<Vec<f64>> = xs
+            .iter()
+            .map(|x| {
+                let mut y = x.clone();
+                y[BASE_X] = a.cos() * x[BASE_X] - a.sin() * x[BASE_Y] + dx;
+                y[BASE_Y] = a.sin() * x[BASE_X] + a.cos() * x[BASE_Y] + dy;
+                y[2] += dz;
+                y[5] += a;
+                y
+            })
+            .collect();
+        let pm: Vec<&[f64]> = moved.iter().map(|v| v.as_slice()).collect();
+        let mut r2 = vec![0.0; N_COORDS];
+        assert!(block.evaluate(&pm, &mut r2, None));
+        for i in 0..N_COORDS {
+            assert!((r[i] - r2[i]).abs() < 1e-9, "{i}: {} vs {}", r[i], r2[i]);
         }
     }
 

@@ -1,7 +1,7 @@
 //! Command-line hook for `acinonyx prior train` (the binary wires [`PriorTrainArgs`] as a subcommand).
 
 use crate::gmm::GmmOptions;
-use crate::motion::{LrMethod, MotionOptions};
+use crate::motion::{LrMethod, MotionFrame, MotionOptions};
 use crate::select::SelectOptions;
 use crate::train::{train, TrainOptions};
 use crate::Dataset;
@@ -33,6 +33,12 @@ pub struct PriorTrainArgs {
     /// Lasso penalty α.
     #[arg(long, default_value_t = 1e-2)]
     pub alpha: f64,
+    /// Frame of the motion model: `heading` — each state relative to the previous frame's position
+    /// and heading, so the model does not depend on where the training animals ran or which way —
+    /// or `absolute`, the paper's world coordinates (which carry the training trials' positions and
+    /// directions into every reconstruction).
+    #[arg(long, value_enum, default_value_t = MotionFrame::Absolute)]
+    pub motion_frame: MotionFrame,
     /// Random seed (k-means++ initialisation).
     #[arg(long, default_value_t = 42)]
     pub seed: u64,
@@ -55,6 +61,7 @@ impl PriorTrainArgs {
                 window: self.window,
                 method: self.method,
                 alpha: self.alpha,
+                frame: self.motion_frame,
                 ..MotionOptions::default()
             },
             select: self.select.then(SelectOptions::default),
@@ -112,9 +119,10 @@ pub fn run_train(args: &PriorTrainArgs) -> anyhow::Result<()> {
             .collect::<Vec<_>>()
     );
     println!(
-        "motion {} window {}: train RMSE {:.5} on {} samples, {} non-zero coefficients{}",
+        "motion {} window {} ({} frame): train RMSE {:.5} on {} samples, {} non-zero coefficients{}",
         t.motion.method,
         t.motion.window,
+        t.motion.frame,
         m.lr_train_rmse,
         m.lr_train_samples,
         m.lr_nonzeros,

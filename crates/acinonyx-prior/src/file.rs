@@ -15,6 +15,8 @@
 //!   },
 //!   "motion": {                          // x_t ≈ coef · [x_{t−w}; …; x_{t−1}] + intercept
 //!     "window": w, "method": "lasso" | "ols", "alpha": α,
+//!     "frame": "absolute" | "heading",   // world coordinates, or every state relative to x_{t−1}
+//!                                        // (MotionFrame; absent = absolute)
 //!     "input_layout": "...",             // text description of the column order
 //!     "coef": [28][28·w], "intercept": [28],
 //!     "sigma": [28]                      // residual standard deviation per output; weight 1/σ²
@@ -29,7 +31,7 @@
 //! finite (checked before writing). Files are written to a temporary sibling and renamed into place.
 
 use crate::gmm::{GaussianMixture, PosePrior};
-use crate::motion::{LrMethod, MotionPrior};
+use crate::motion::{LrMethod, MotionFrame, MotionPrior};
 use crate::{COORD_NAMES, N_COORDS, POSE_DIM, POSE_OFFSET};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -157,13 +159,15 @@ struct MotionSection {
     method: LrMethod,
     alpha: f64,
     #[serde(default)]
+    frame: MotionFrame,
+    #[serde(default)]
     input_layout: String,
     coef: Vec<Vec<f64>>,
     intercept: Vec<f64>,
     sigma: Vec<f64>,
 }
 
-const INPUT_LAYOUT: &str = "input = concat(x[t-window], ..., x[t-1]) (oldest first, 28 each, coordinates order); prediction x[t] = coef @ input + intercept";
+const INPUT_LAYOUT: &str = "input = concat(x[t-window], ..., x[t-1]) (oldest first, 28 each, coordinates order); prediction x[t] = coef @ input + intercept; with frame 'heading' every state is first expressed relative to x[t-1] (base x, y as the offset from it turned by -psi[t-1], base z and psi as differences) and the prediction turned back";
 
 impl Prior {
     /// Reads and validates a prior file.
@@ -232,6 +236,7 @@ impl Prior {
                 window: self.motion.window(),
                 method: self.training.motion.method,
                 alpha: self.training.motion.alpha,
+                frame: self.motion.frame(),
                 input_layout: INPUT_LAYOUT.into(),
                 coef: self
                     .motion
@@ -331,8 +336,12 @@ impl Prior {
         let intercept = to_array::<N_COORDS>(&m.intercept, "motion.intercept").map_err(inv)?;
         let sigma = to_array::<N_COORDS>(&m.sigma, "motion.sigma").map_err(inv)?;
         let motion = MotionPrior::from_parts(m.window, m.coef.concat(), intercept, sigma)
-            .map_err(|e| inv(format!("`motion`: {e}")))?;
-        if f.training.motion.window != m.window || f.training.gmm.n_components != k {
+            .map_err(|e| inv(format!("`motion`: {e}")))?
+            .with_frame(m.frame);
+        if f.training.motion.window != m.window
+            || f.training.motion.frame != m.frame
+            || f.training.gmm.n_components != k
+        {
             return Err(inv(
                 "`training` settings disagree with the stored model sizes".into(),
             ));

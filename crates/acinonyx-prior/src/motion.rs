@@ -20,6 +20,106 @@ use faer::linalg::solvers::SolveLstsq;
 /// Smallest σ² stored: keeps the weight 1/σ² finite when an output is predicted exactly.
 pub const MIN_VARIANCE: f64 = 1e-12;
 
+/// Indices of the base position (x, y, z) and yaw ψ in the 28-coordinate state.
+pub const BASE_X: usize = 0;
+/// Base y.
+pub const BASE_Y: usize = 1;
+/// Base z.
+pub const BASE_Z: usize = 2;
+/// Base yaw ψ.
+pub const BASE_PSI: usize = 5;
+
+/// The frame the regression works in.
+///
+/// * `Absolute` (the paper's): the 28 coordinates as they are, world frame. The fit then learns where
+///   the training trials happened and which way the animals ran: with the paper's data the Lasso's
+///   base-x coefficients sum to 0.988 with an intercept of 0.105 m, a pull towards x ≈ 8.8 m, and the
+///   yaw's towards ψ ≈ 2.7 rad — a bias for every trial filmed elsewhere or in another direction.
+/// * `Heading`: every state of a window (and the target) is expressed relative to the window's last
+///   state `x_{t−1}`: the base position as its offset from the last one, turned into the last heading
+///   (`Rz(−ψ_{t−1})`: forward and sideways), the base height and yaw as differences; roll, pitch and the
+///   joint angles unchanged. The model is then the same wherever the animal is, whichever way it runs
+///   and whatever the ground's height in world coordinates.
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    clap::ValueEnum,
+    serde::Serialize,
+    serde::Deserialize,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum MotionFrame {
+    /// World coordinates (the paper's).
+    #[default]
+    Absolute,
+    /// Relative to the window's last state, in its heading.
+    Heading,
+}
+
+impl std::fmt::Display for MotionFrame {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            MotionFrame::Absolute => "absolute",
+            MotionFrame::Heading => "heading",
+        })
+    }
+}
+
+/// `s` relative to the reference state `r` (see [`MotionFrame::Heading`]).
+pub fn relative_to(s: &State, r: &State) -> State {
+    let (sn, cs) = r[BASE_PSI].sin_cos();
+    let (dx, dy) = (s[BASE_X] - r[BASE_X], s[BASE_Y] - r[BASE_Y]);
+    let mut o = *s;
+    o[BASE_X] = cs * dx + sn * dy;
+    o[BASE_Y] = -sn * dx + cs * dy;
+    o[BASE_Z] = s[BASE_Z] - r[BASE_Z];
+    o[BASE_PSI] = s[BASE_PSI] - r[BASE_PSI];
+    o
+}
+
+/// The inverse of [`relative_to`]: the world state whose offset from `r` is `o`.
+pub fn absolute_from(o: &State, r: &State) -> State {
+    let (sn, cs) = r[BASE_PSI].sin_cos();
+    let mut s = *o;
+    s[BASE_X] = r[BASE_X] + cs * o[BASE_X] - sn * o[BASE_Y];
+    s[BASE_Y] = r[BASE_Y] + sn * o[BASE_X] + cs * o[BASE_Y];
+    s[BASE_Z] = r[BASE_Z] + o[BASE_Z];
+    s[BASE_PSI] = r[BASE_PSI] + o[BASE_PSI];
+    s
+}
+
+/// Non-identity partial derivatives of [`relative_to`]: `(row, column, ∂o_row/∂s_column)` with respect
+/// to `s` and `(row, column, ∂o_row/∂r_column)` with respect to `r`. Every other entry of `∂o/∂s` is the
+/// identity's and of `∂o/∂r` zero.
+pub fn relative_to_jacobian(
+    s: &State,
+    r: &State,
+) -> ([(usize, usize, f64); 4], [(usize, usize, f64); 8]) {
+    let (sn, cs) = r[BASE_PSI].sin_cos();
+    let o = relative_to(s, r);
+    let ds = [
+        (BASE_X, BASE_X, cs),
+        (BASE_X, BASE_Y, sn),
+        (BASE_Y, BASE_X, -sn),
+        (BASE_Y, BASE_Y, cs),
+    ];
+    let dr = [
+        (BASE_X, BASE_X, -cs),
+        (BASE_X, BASE_Y, -sn),
+        (BASE_X, BASE_PSI, o[BASE_Y]),
+        (BASE_Y, BASE_X, sn),
+        (BASE_Y, BASE_Y, -cs),
+        (BASE_Y, BASE_PSI, -o[BASE_X]),
+        (BASE_Z, BASE_Z, -1.0),
+        (BASE_PSI, BASE_PSI, -1.0),
+    ];
+    (ds, dr)
+}
+
 /// Regression method.
 #[derive(
     Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize,
@@ -65,6 +165,7 @@ pub struct MotionPrior {
     coef: Vec<f64>,
     intercept: State,
     sigma: State,
+    frame: MotionFrame,
 }
 
 impl MotionPrior {
@@ -100,7 +201,19 @@ impl MotionPrior {
             coef,
             intercept,
             sigma,
+            frame: MotionFrame::Absolute,
         })
+    }
+
+    /// The same model working in `frame` (its coefficients must have been fitted in that frame).
+    pub fn with_frame(mut self, frame: MotionFrame) -> Self {
+        self.frame = frame;
+        self
+    }
+
+    /// The frame the regression works in.
+    pub fn frame(&self) -> MotionFrame {
+        self.frame
     }
 
     /// Number of past frames used.
@@ -129,7 +242,22 @@ impl MotionPrior {
         self.coef.iter().filter(|c| **c != 0.0).count()
     }
 
-    /// Prediction of `x_t` from the `window` previous states `past` (oldest first).
+    /// The regression's own output `W·[inputs] + b` for `inputs` already in the model's frame.
+    pub fn regress(&self, inputs: &[State]) -> State {
+        let n_in = N_COORDS * self.window;
+        std::array::from_fn(|o| {
+            let row = &self.coef[o * n_in..(o + 1) * n_in];
+            self.intercept[o]
+                + inputs
+                    .iter()
+                    .flatten()
+                    .zip(row)
+                    .map(|(x, w)| x * w)
+                    .sum::<f64>()
+        })
+    }
+
+    /// Prediction of `x_t` (world coordinates) from the `window` previous states `past` (oldest first).
     ///
     /// # Panics
     /// If `past.len() != self.window()`.
@@ -139,17 +267,14 @@ impl MotionPrior {
             self.window,
             "MotionPrior::predict needs exactly `window` past states"
         );
-        let n_in = N_COORDS * self.window;
-        std::array::from_fn(|o| {
-            let row = &self.coef[o * n_in..(o + 1) * n_in];
-            self.intercept[o]
-                + past
-                    .iter()
-                    .flatten()
-                    .zip(row)
-                    .map(|(x, w)| x * w)
-                    .sum::<f64>()
-        })
+        match self.frame {
+            MotionFrame::Absolute => self.regress(past),
+            MotionFrame::Heading => {
+                let r = past[self.window - 1];
+                let rel: Vec<State> = past.iter().map(|s| relative_to(s, &r)).collect();
+                absolute_from(&self.regress(&rel), &r)
+            }
+        }
     }
 }
 
@@ -166,6 +291,9 @@ pub struct MotionOptions {
     pub tol: f64,
     /// Maximum Lasso sweeps over all inputs.
     pub max_iter: usize,
+    /// The frame the regression works in (files written before this setting existed: absolute).
+    #[serde(default)]
+    pub frame: MotionFrame,
 }
 
 impl Default for MotionOptions {
@@ -176,6 +304,7 @@ impl Default for MotionOptions {
             alpha: 1e-2,
             tol: 1e-4,
             max_iter: 20000,
+            frame: MotionFrame::Absolute,
         }
     }
 }
@@ -208,18 +337,30 @@ pub struct Windows {
     pub n: usize,
 }
 
-/// Builds the regression samples of `window` frames; in each segment the targets are the frames with
-/// index ≥ `first_target.max(window)`, so windows never cross a segment border.
+/// Builds the regression samples of `window` frames in `frame`; in each segment the targets are the
+/// frames with index ≥ `first_target.max(window)`, so windows never cross a segment border.
 pub fn build_windows<'a>(
     segments: impl IntoIterator<Item = &'a [State]>,
     window: usize,
     first_target: usize,
+    frame: MotionFrame,
 ) -> Windows {
     let mut w = Windows::default();
     for s in segments {
         for t in first_target.max(window)..s.len() {
-            w.x.extend(s[t - window..t].iter().flatten());
-            w.y.extend(&s[t]);
+            match frame {
+                MotionFrame::Absolute => {
+                    w.x.extend(s[t - window..t].iter().flatten());
+                    w.y.extend(&s[t]);
+                }
+                MotionFrame::Heading => {
+                    let r = &s[t - 1];
+                    for past in &s[t - window..t] {
+                        w.x.extend(relative_to(past, r));
+                    }
+                    w.y.extend(relative_to(&s[t], r));
+                }
+            }
             w.n += 1;
         }
     }
@@ -233,7 +374,7 @@ pub fn fit_motion(segments: &[&[State]], opts: &MotionOptions) -> Result<MotionF
             "window and max_iter must be positive, alpha ≥ 0, tol > 0".into(),
         ));
     }
-    let w = build_windows(segments.iter().copied(), opts.window, 0);
+    let w = build_windows(segments.iter().copied(), opts.window, 0, opts.frame);
     if w.n == 0 {
         return Err(MotionError::NoSamples {
             window: opts.window,
@@ -279,7 +420,8 @@ pub fn fit_motion(segments: &[&[State]], opts: &MotionOptions) -> Result<MotionF
     let variance: State = std::array::from_fn(|o| sum_sq[o] / nf - (sum[o] / nf).powi(2));
     let train_rmse = (sum_sq.iter().sum::<f64>() / (nf * t as f64)).sqrt();
     let sigma = variance.map(|v| v.max(MIN_VARIANCE).sqrt());
-    let prior = MotionPrior::from_parts(opts.window, coef, intercept, sigma)?;
+    let prior =
+        MotionPrior::from_parts(opts.window, coef, intercept, sigma)?.with_frame(opts.frame);
     Ok(MotionFit {
         prior,
         n_samples: n,
@@ -605,7 +747,7 @@ mod tests {
     fn windows_never_cross_segments() {
         let segs = random_walks(2);
         let refs: Vec<&[State]> = segs.iter().map(|s| s.as_slice()).collect();
-        let w = build_windows(refs.iter().copied(), 4, 0);
+        let w = build_windows(refs.iter().copied(), 4, 0, MotionFrame::Absolute);
         assert_eq!(w.n, 3 * (60 - 4));
         // sample 56 is the first of segment 1: its inputs are segment 1's frames 0..4
         assert_eq!(&w.x[56 * 112..56 * 112 + 28], &segs[1][0][..]);
@@ -630,7 +772,7 @@ mod tests {
         // KKT conditions: for active rows, XᵀR_i / n = α B_i/‖B_i‖; for inactive rows ‖XᵀR_i‖/n ≤ α.
         let segs = random_walks(5);
         let refs: Vec<&[State]> = segs.iter().map(|s| s.as_slice()).collect();
-        let w = build_windows(refs.iter().copied(), 2, 0);
+        let w = build_windows(refs.iter().copied(), 2, 0, MotionFrame::Absolute);
         let (n, p, t) = (w.n, 56, 28);
         let xm = column_means(&w.x, n, p);
         let ym = column_means(&w.y, n, t);

@@ -59,7 +59,16 @@ fn dataset_has_the_documented_shape() {
     assert_eq!(d.segments.len(), 15);
     assert_eq!(d.n_frames(), 1539);
     let segs: Vec<&[State]> = d.segments.iter().map(|s| s.states.as_slice()).collect();
-    assert_eq!(acinonyx_prior::motion::build_windows(segs, 4, 0).n, 1479);
+    assert_eq!(
+        acinonyx_prior::motion::build_windows(
+            segs,
+            4,
+            0,
+            acinonyx_prior::motion::MotionFrame::Absolute
+        )
+        .n,
+        1479
+    );
 }
 
 #[test]
