@@ -75,6 +75,31 @@ fn y_axis_from_sin_cos<T: Real>((sf, cf): (T, T), (st, ct): (T, T), (sp, cp): (T
     [-sp * cf + (cp * st) * sf, cp * cf + (sp * st) * sf, ct * sf]
 }
 
+/// Ry(a) in `f64`, the same operations as [`rot`].
+fn rot_y(a: f64) -> Mat3<f64> {
+    rot(Axis::Y, a)
+}
+
+/// The z-y-x Euler angles (φ, θ, ψ) of a rotation, in the chart nearest `near` = (φ, θ, ψ) of reference:
+/// of the two triples (φ₀, θ₀, ψ₀) with θ₀ = asin(−R₂₀) ∈ [−π/2, π/2] and (φ₀ + π, π − θ₀, ψ₀ + π), the
+/// one whose θ (shifted by a multiple of 2π) is nearest `near[1]`, with φ and ψ shifted by multiples of
+/// 2π to lie nearest `near[0]` and `near[2]`. For a hinge link `near` is its parent's roll and yaw and
+/// its parent's pitch plus the hinge angle, so that a leg swinging past horizontal keeps a continuous
+/// pitch beyond ±π/2, as the monocular paper's absolute angles do. Values only (no derivatives).
+pub fn euler_of_rotation(r: &Mat3<f64>, near: [f64; 3]) -> [f64; 3] {
+    use std::f64::consts::{PI, TAU};
+    let th0 = (-r[2][0]).clamp(-1.0, 1.0).asin();
+    let (ph0, ps0) = (r[2][1].atan2(r[2][2]), r[1][0].atan2(r[0][0]));
+    let shift = |v: f64, to: f64| v + ((to - v) / TAU).round() * TAU;
+    let (a, b) = (shift(th0, near[1]), shift(PI - th0, near[1]));
+    let (ph, th, ps) = if (a - near[1]).abs() <= (b - near[1]).abs() {
+        (ph0, a, ps0)
+    } else {
+        (ph0 + PI, b, ps0 + PI)
+    };
+    [shift(ph, near[0]), th, shift(ps, near[2])]
+}
+
 /// `x.sin_cos()` of a dual number whose real part's (sin, cos) is known.
 fn dual_sin_cos<const B: usize>(
     x: DualSVec64<B>,
@@ -99,6 +124,8 @@ pub struct Frames<T> {
     /// Link origin in the world.
     pub origin: Vec<[T; 3]>,
     /// Absolute Euler angles (φ, θ, ψ) per link (euler-difference convention only; zeros otherwise).
+    /// For `hinge-y` links the angles of their rotation in the chart of [`euler_of_rotation`], as values
+    /// only (their dual parts are zero: nothing downstream needs them).
     pub euler: Vec<[T; 3]>,
 }
 
@@ -147,6 +174,19 @@ impl Skeleton {
                         r = matmul(&r, &rot(axis, get(q, cr)));
                     }
                     (r, [z; 3])
+                }
+                Joint::Euler {
+                    kind: EulerJointKind::HingeY,
+                    theta,
+                    ..
+                } => {
+                    let pi = link.parent.expect("validated: a hinge has a parent");
+                    let a = get(q, theta.expect("validated: a hinge has an angle"));
+                    let r = matmul(&f.rotation[pi], &rot(Axis::Y, a));
+                    let pe = f.euler[pi];
+                    let near = [pe[0].re(), pe[1].re() + a.re(), pe[2].re()];
+                    let e = euler_of_rotation(&r.map(|row| row.map(|v| v.re())), near);
+                    (r, e.map(c::<T>))
                 }
                 Joint::Euler {
                     kind,
@@ -226,7 +266,7 @@ impl Skeleton {
 
     /// Frames from absolute coordinates of the euler-difference convention: the root position followed by
     /// the absolute (φ, θ, ψ) of every link in link order (the monocular paper's 54-vector `q`).
-    /// Unlike the reduced coordinates this representation is unambiguous near θ = ±π/2.
+    /// [`Skeleton::coords_from_absolute`] gives the skeleton's own coordinates of the same pose.
     pub fn frames_from_absolute(&self, q_abs: &[f64]) -> Option<Frames<f64>> {
         if q_abs.len() != 3 + 3 * self.links.len()
             || self.spec.convention != crate::spec::Convention::EulerDifference
@@ -250,6 +290,51 @@ impl Skeleton {
             f.euler.push(e);
         }
         Some(f)
+    }
+
+    /// The skeleton's coordinates of the pose given by absolute coordinates (the layout of
+    /// [`Skeleton::frames_from_absolute`]; euler-difference convention only): root position and angles,
+    /// the angle differences of free, revolute-y and hooke-yz joints, and the hinge angle of each hinge-y
+    /// link, α with R_parentᵀ·R_link = Ry(α) (the nearest such rotation where the absolute angles satisfy
+    /// the hinge constraint only approximately: α = atan2(M₀₂ − M₂₀, M₀₀ + M₂₂) of M = R_parentᵀ R_link).
+    /// Forward kinematics of the result reproduces the pose wherever the absolute angles satisfy the
+    /// joint constraints.
+    pub fn coords_from_absolute(&self, q_abs: &[f64]) -> Option<Vec<f64>> {
+        let f = self.frames_from_absolute(q_abs)?;
+        let mut q = vec![0.0; self.n_coords()];
+        for (k, r) in self.root_position().iter().enumerate() {
+            q[r.index] = q_abs[k] * r.sign;
+        }
+        for (l, link) in self.links.iter().enumerate() {
+            let Joint::Euler {
+                kind,
+                phi,
+                theta,
+                psi,
+            } = link.joint
+            else {
+                return None;
+            };
+            let e = f.euler[l];
+            match (kind, link.parent) {
+                (EulerJointKind::HingeY, Some(pi)) => {
+                    let (rp, rc) = (&f.rotation[pi], &f.rotation[l]);
+                    let m = |i: usize, j: usize| (0..3).map(|k| rp[k][i] * rc[k][j]).sum::<f64>();
+                    let a = (m(0, 2) - m(2, 0)).atan2(m(0, 0) + m(2, 2));
+                    let t = theta.expect("validated: a hinge has an angle");
+                    q[t.index] = a * t.sign;
+                }
+                _ => {
+                    let pe = link.parent.map_or([0.0; 3], |pi| f.euler[pi]);
+                    for (k, r) in [phi, theta, psi].into_iter().enumerate() {
+                        if let Some(r) = r {
+                            q[r.index] = (e[k] - pe[k]) * r.sign;
+                        }
+                    }
+                }
+            }
+        }
+        Some(q)
     }
 
     /// Marker positions from precomputed frames.
@@ -314,49 +399,64 @@ impl Skeleton {
                 sigma.push(sig[r.index]);
             }
         }
-        // Jacobian of the absolute angles at two points: equal iff linear.
-        let jac_at = |q: &[f64]| -> Vec<[Vec<f64>; 3]> {
-            (0..p)
-                .map(|j| {
-                    let h = 1e-6;
-                    let mut a = q.to_vec();
-                    let mut b = q.to_vec();
-                    a[j] += h;
-                    b[j] -= h;
-                    let (ea, eb) = (self.absolute_euler(&a), self.absolute_euler(&b));
-                    [0, 1, 2].map(|k| {
-                        ea.iter()
-                            .zip(&eb)
-                            .map(|(x, y)| (x[k] - y[k]) / (2.0 * h))
-                            .collect()
-                    })
-                })
-                .collect()
+        // Each link angle as a linear map of the coordinates where it is one (None where a joint
+        // constraint makes it nonlinear): root angles are coordinates, a free joint adds its coordinates
+        // to the parent's angles, revolute-y and hooke-yz add theirs to the parent's pitch (and yaw), and a
+        // hinge's modelled pitch is its parent's plus its hinge angle (the pitch in the hinge's plane: the
+        // absolute Euler pitch wherever the hinge axis is horizontal).
+        let unit = |r: CoordRef| {
+            let mut row = vec![0.0; p];
+            row[r.index] = r.sign;
+            row
         };
-        let mut q0 = vec![0.0; p];
-        let mut q1 = vec![0.1; p];
-        for r in self.root_position() {
-            q0[r.index] = 0.0;
-            q1[r.index] = 0.0;
+        let plus = |a: &Option<Vec<f64>>, r: Option<CoordRef>| -> Option<Vec<f64>> {
+            let mut row = a.clone()?;
+            if let Some(r) = r {
+                row[r.index] += r.sign;
+            }
+            Some(row)
+        };
+        let mut lin: Vec<[Option<Vec<f64>>; 3]> = Vec::with_capacity(self.links.len());
+        for link in &self.links {
+            let Joint::Euler {
+                kind,
+                phi,
+                theta,
+                psi,
+            } = link.joint
+            else {
+                unreachable!("validated: euler-difference skeletons have euler joints only")
+            };
+            let pa = link.parent.map_or([None, None, None], |pi| lin[pi].clone());
+            let zero = Some(vec![0.0; p]);
+            let row = match (kind, link.parent) {
+                (EulerJointKind::Root, _) | (_, None) => [phi, theta, psi]
+                    .map(|r| r.map(unit).or_else(|| zero.clone())),
+                (EulerJointKind::Free, _) => [
+                    plus(&pa[0], phi),
+                    plus(&pa[1], theta),
+                    plus(&pa[2], psi),
+                ],
+                (EulerJointKind::RevoluteY | EulerJointKind::HingeY, _) => {
+                    [None, plus(&pa[1], theta), None]
+                }
+                (EulerJointKind::HookeYz, _) => [None, plus(&pa[1], theta), plus(&pa[2], psi)],
+            };
+            lin.push(row);
         }
-        let (j0, j1) = (jac_at(&q0), jac_at(&q1));
         for (l, link) in self.spec.links.iter().enumerate() {
             let Some(s) = link.angle_sigma else { continue };
             for k in 0..3 {
                 if s[k] <= 0.0 {
                     continue;
                 }
-                let row: Vec<f64> = (0..p).map(|j| j0[j][k][l].round()).collect();
-                let linear = (0..p).all(|j| {
-                    (j0[j][k][l] - row[j]).abs() < 1e-6 && (j1[j][k][l] - row[j]).abs() < 1e-6
-                });
-                if !linear {
+                let Some(row) = lin[l][k].clone() else {
                     return Err(crate::spec::SkeletonError::Invalid {
                         context: self.name().to_string(),
                         field: format!("links[{l}].angle_sigma[{k}]"),
                         message: "this absolute angle follows from a joint constraint (not a sum of coordinates); give it σ = 0".into(),
                     });
-                }
+                };
                 rows.push(row);
                 sigma.push(s[k]);
             }
@@ -593,6 +693,24 @@ impl Skeleton {
                     o
                 }
             };
+            if let Joint::Euler {
+                kind: EulerJointKind::HingeY,
+                theta: Some(t),
+                ..
+            } = link.joint
+            {
+                // ω_l = ω_parent + (R_parent e_y)·∂(±q).
+                let pi = link.parent.expect("validated: a hinge has a parent");
+                let (v, rpi) = (col(&rot[pi].0, 1), row(sub, pi));
+                let (head, tail) = om.split_at_mut(3 * rl * p);
+                let w = &mut tail[..3 * p];
+                w.copy_from_slice(&head[3 * rpi * p..3 * (rpi + 1) * p]);
+                for k in 0..3 {
+                    w[k * p + t.index] += t.sign * v[k];
+                }
+                org.push(o);
+                continue;
+            }
             let (a_theta, a_phi) = ([-sp, cp, 0.0], col(&r, 0));
             let d = &de[3 * rl * p..3 * (rl + 1) * p];
             let (dphi, dtheta, dpsi) = (&d[..p], &d[p..2 * p], &d[2 * p..]);
@@ -687,6 +805,15 @@ impl Skeleton {
             else {
                 unreachable!("validated: euler-difference skeletons have euler joints only")
             };
+            if *kind == EulerJointKind::HingeY {
+                // R = R_parent·Ry(±q): no angle derivatives (its ω comes from the hinge axis in
+                // `jac_euler`), and no child needs its Euler angles (children of hinges are hinges).
+                let pi = link.parent.expect("validated: a hinge has a parent");
+                let a = get(q, theta.expect("validated: a hinge has an angle"));
+                rot[l] = (matmul(&rot[pi].0, &rot_y(a)), [(0.0, 1.0); 3]);
+                eul.push([DualSVec64::from_re(0.0); 3]);
+                continue;
+            }
             let parent = link.parent.map(|pi| {
                 let (pe, px, sc) = (eul[pi], col(&rot[pi].0, 0), rot[pi].1);
                 let axes = move || {
@@ -780,9 +907,14 @@ struct Slots {
     tree: bool,
 }
 
-/// The coordinates of a link's euler-difference joint.
+/// The coordinates of a link's euler-difference joint that move Euler angles in the dual-number pass
+/// (a hinge's angle moves only hinges, whose angular velocity is analytic).
 fn joint_coords(link: &crate::spec::Link) -> impl Iterator<Item = CoordRef> {
     match &link.joint {
+        Joint::Euler {
+            kind: EulerJointKind::HingeY,
+            ..
+        } => [None; 3],
         Joint::Euler {
             phi, theta, psi, ..
         } => [*phi, *theta, *psi],
@@ -874,6 +1006,7 @@ fn euler_angles<T: Real, A: FnOnce() -> ([T; 3], [f64; 3])>(
                 solve(ph1)
             }
         }
+        (EulerJointKind::HingeY, _) => unreachable!("hinges are evaluated from their rotation"),
         (EulerJointKind::HookeYz, Some((pe, axes))) => {
             // (R_p e_y)·(R_c e_z) = 0 with R_c e_z = Rz(ψ)·(sθ cφ, −sφ, cθ cφ):
             // cφ·(w_x cψ sθ + w_y sψ sθ + w_z cθ) + sφ·(w_x sψ − w_y cψ) = 0.

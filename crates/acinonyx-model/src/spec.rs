@@ -13,8 +13,17 @@
 //! * `euler-difference` (the monocular paper's 24-marker cheetah): every link has *absolute* Euler angles
 //!   (φ, θ, ψ) with `world_from_link = Rz(ψ)·Ry(θ)·Rx(φ)`; the coordinates are differences of those angles
 //!   between a link and its parent. Joint kinds: `root` (absolute angles), `free` (child = parent ± q per
-//!   angle), `revolute-y` (θ given, φ and ψ solved so the child's y axis equals the parent's), `hooke-yz`
-//!   (θ and ψ given, φ solved so that the child's z axis is orthogonal to the parent's y axis).
+//!   angle), `revolute-y` (θ given, φ and ψ solved so the child's y axis equals the parent's), `hinge-y`
+//!   (a hinge about the parent's y axis given by its hinge angle: `world_from_link = world_from_parent ·
+//!   Ry(±q)`; the link's absolute angles are those of that rotation), `hooke-yz` (θ and ψ given, φ solved
+//!   so that the child's z axis is orthogonal to the parent's y axis).
+//!
+//! `revolute-y` and `hinge-y` describe the same joint in two coordinates. The Euler difference of
+//! `revolute-y` does not determine the pose: for a given child pitch θ two hinge angles satisfy the
+//! constraint (the link's x axis is then at the same height on either side of its lowest point), so a
+//! rule must pick one, and where the hinge axis is tilted (a rolled parent) the pitch folds back before
+//! ±π/2, so no Euler difference reaches the poses past it smoothly. The hinge angle of `hinge-y` is one
+//! number per pose and moves the link smoothly all the way round.
 //!
 //! A coordinate reference is its name, optionally prefixed by `-` to enter with the opposite sign.
 
@@ -78,8 +87,11 @@ pub enum EulerJointKind {
     Root,
     /// Three independent angle differences (missing ones copy the parent's angle).
     Free,
-    /// Hinge about the parent's y axis: θ given, φ and ψ follow.
+    /// Hinge about the parent's y axis: θ given, φ and ψ follow (two branches; see the module docs).
     RevoluteY,
+    /// Hinge about the parent's y axis given by its hinge angle: R_link = R_parent·Ry(±q). Its children
+    /// must be `hinge-y` links too (none of them needs this link's Euler angles).
+    HingeY,
     /// Universal joint: θ and ψ given, φ follows from (R_p e_y)·(R_c e_z) = 0.
     HookeYz,
 }
@@ -440,6 +452,25 @@ impl Skeleton {
                         }
                         Ok(())
                     };
+                    if let Some(pi) = parent {
+                        let parent_hinge = matches!(
+                            links.get(pi),
+                            Some(Link {
+                                joint: Joint::Euler {
+                                    kind: EulerJointKind::HingeY,
+                                    ..
+                                },
+                                ..
+                            })
+                        );
+                        if parent_hinge && j.kind != EulerJointKind::HingeY {
+                            return Err(invalid(
+                                ctx,
+                                f + ".joint.kind",
+                                "the child of a hinge-y link must be a hinge-y link too",
+                            ));
+                        }
+                    }
                     match (j.kind, parent) {
                         (EulerJointKind::Root, None) => {
                             need("phi", &j.phi, true, true)?;
@@ -461,7 +492,7 @@ impl Skeleton {
                             ))
                         }
                         (EulerJointKind::Free, _) => {}
-                        (EulerJointKind::RevoluteY, _) => {
+                        (EulerJointKind::RevoluteY | EulerJointKind::HingeY, _) => {
                             need("phi", &j.phi, false, false)?;
                             need("theta", &j.theta, true, true)?;
                             need("psi", &j.psi, false, false)?;

@@ -112,16 +112,25 @@ fn lcg_pose(sk: &Skeleton, seed: &mut u64, r: f64) -> Vec<f64> {
         .collect()
 }
 
-/// Sets link `l`'s own pitch coordinate so that its absolute pitch θ becomes `target`.
+/// Sets link `l`'s own pitch coordinate so that its absolute pitch θ becomes `target` (for a hinge-y
+/// link: its parent's pitch plus its hinge angle, its pitch in the hinge's plane).
 fn set_abs_pitch(sk: &Skeleton, q: &mut [f64], l: usize, target: f64) {
-    let acinonyx_model::spec::Joint::Euler { theta: Some(t), .. } = sk.links[l].joint else {
+    use acinonyx_model::spec::{EulerJointKind, Joint};
+    let Joint::Euler {
+        kind,
+        theta: Some(t),
+        ..
+    } = sk.links[l].joint
+    else {
         panic!("link {l} has no pitch coordinate")
     };
     let parent = sk.links[l]
         .parent
         .map_or(0.0, |p| sk.absolute_euler(q)[p][1]);
     q[t.index] = (target - parent) / t.sign;
-    assert!((sk.absolute_euler(q)[l][1] - target).abs() < 1e-12);
+    if kind != EulerJointKind::HingeY {
+        assert!((sk.absolute_euler(q)[l][1] - target).abs() < 1e-12);
+    }
 }
 
 fn jac_of(sk: &Skeleton, q: &[f64], ad: bool) -> (Vec<[f64; 3]>, Vec<f64>) {
@@ -266,6 +275,16 @@ fn synthetic_chain(n_free: usize, share: bool) -> Skeleton {
             ],
         );
         add(universal.into(), hinge, j);
+    }
+    // A chain of two hinge-y links off link 1.
+    for (name, parent, h) in [("hy1", "l1", "-hy1_theta"), ("hy2", "hy1", "hy2_theta")] {
+        let c = coord(h.trim_start_matches('-').into());
+        let sign = if h.starts_with('-') { "-" } else { "" };
+        add(
+            name.into(),
+            parent,
+            joint("hinge-y", &[("theta", format!("{sign}{c}"))]),
+        );
     }
     for (i, l) in names.iter().enumerate() {
         markers += &format!(
@@ -428,6 +447,15 @@ fn malformed_skeletons_are_clear_errors() {
             good[..good.len() / 2].to_string(),
             "not a valid skeleton file",
         ),
+        (
+            {
+                // The last hock (a hinge child of a hinge) as revolute-y.
+                let t = cheetah24("acinoset").to_toml();
+                let i = t.rfind("kind = \"hinge-y\"").unwrap();
+                format!("{}kind = \"revolute-y\"{}", &t[..i], &t[i + 16..])
+            },
+            "the child of a hinge-y link must be a hinge-y link too",
+        ),
     ];
     let dir = std::env::temp_dir().join(format!("acinonyx-model-bad-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -500,11 +528,39 @@ fn acinoset_fk_reproduces_reference_positions() {
     }
 }
 
+/// Out-of-plane violation of the hinge constraints in absolute coordinates: per frame, the largest
+/// |(R_parent e_y)·(R_link e_x)| + |(R_parent e_y)·(R_link e_z)| over the twelve leg links.
+fn hinge_violation(sk: &Skeleton, f: &acinonyx_model::Frames<f64>) -> f64 {
+    use acinonyx_model::spec::{EulerJointKind, Joint};
+    let mut worst = 0.0f64;
+    for (l, link) in sk.links.iter().enumerate() {
+        if let Joint::Euler {
+            kind: EulerJointKind::HingeY,
+            ..
+        } = link.joint
+        {
+            let (rp, rc) = (&f.rotation[link.parent.unwrap()], &f.rotation[l]);
+            let dot = |j: usize| (0..3).map(|k| rp[k][1] * rc[k][j]).sum::<f64>().abs();
+            worst = worst.max(dot(0) + dot(2));
+        }
+    }
+    worst
+}
+
+/// Every frame of every reference file with `q` and `x` (the paper's ground truth and its three
+/// monocular results): the 54 absolute coordinates reproduce the stored positions and COM; the stored
+/// x is the paper's §2 Euler differences of q; and the skeleton's own 28 coordinates of the pose
+/// (`coords_from_absolute`: the same spine, neck and tail differences, hinge angles for the legs)
+/// reproduce the positions of the 54 to 1e-6 m in every frame. The only allowance is the paper's own
+/// constraint tolerance: where its q leaves a leg's hinge plane by ε (up to 6e-5 rad in one frame of
+/// the 664), no pose of the 28-coordinate model can be nearer than about ε times the leg length, so the
+/// bound there is 1e-6 m + ε·1 m.
 #[test]
 #[ignore = "real data: needs ../shared/data"]
 fn cheetah24_fk_reproduces_ground_truth_positions_and_com() {
     let root = data_dir().join("testset");
-    let mut n = 0;
+    let (mut n, mut all_frames, mut loose, mut legs_differ) = (0, 0, 0, 0);
+    let mut worst_reduced = 0.0f64;
     for e in std::fs::read_dir(&root).unwrap() {
         let dir = e.unwrap().path();
         if !dir.is_dir() {
@@ -518,13 +574,14 @@ fn cheetah24_fk_reproduces_ground_truth_positions_and_com() {
             "gt_multiview.json",
             "paper_default.json",
             "paper_data_driven.json",
+            "paper_physics_based.json",
         ] {
             let gt: serde_json::Value = serde_json::from_str(
                 &std::fs::read_to_string(dir.join("reference").join(file)).unwrap(),
             )
             .unwrap();
-            let (mut worst, mut worst_com, mut worst_x) = (0.0f64, 0.0f64, 0.0f64);
-            let (mut reduced_exact, mut frames) = (0, 0);
+            let (mut worst, mut worst_com, mut worst_x, mut worst_fk) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+            let mut frames = 0;
             let vec = |v: &serde_json::Value| -> Vec<f64> {
                 v.as_array()
                     .unwrap()
@@ -534,7 +591,8 @@ fn cheetah24_fk_reproduces_ground_truth_positions_and_com() {
             };
             for (k, qa) in gt["q"].as_array().unwrap().iter().enumerate() {
                 // The 54 absolute coordinates: exact, everywhere.
-                let f = sk.frames_from_absolute(&vec(qa)).unwrap();
+                let qa = vec(qa);
+                let f = sk.frames_from_absolute(&qa).unwrap();
                 let m = sk.markers_from_frames(&f);
                 let gp: Vec<Vec<f64>> = gt["positions"][k]
                     .as_array()
@@ -548,13 +606,14 @@ fn cheetah24_fk_reproduces_ground_truth_positions_and_com() {
                         .map(|(l, a)| (m[l][a] - gp[l][a]).abs())
                         .fold(0.0, f64::max)
                 };
-                worst = worst.max(dev(&m));
+                let d54 = dev(&m);
+                worst = worst.max(d54);
                 let com = sk.centre_of_mass_from_frames(&f).unwrap();
                 for a in 0..3 {
                     worst_com =
                         worst_com.max((com[a] - gt["com_pos"][k][a].as_f64().unwrap()).abs());
                 }
-                // The 28 reduced coordinates: the same positions except where an absolute pitch went past ±π/2.
+                // The stored x is the paper's §2 definition: differences of the absolute angles.
                 let x = vec(&gt["x"][k]);
                 let e = &f.euler;
                 let d = |a: usize, b: usize, i: usize| e[a][i] - e[b][i];
@@ -585,14 +644,33 @@ fn cheetah24_fk_reproduces_ground_truth_positions_and_com() {
                 for (i, v) in expect.iter().enumerate() {
                     worst_x = worst_x.max((x[6 + i] - v).abs());
                 }
-                frames += 1;
-                if dev(&sk.markers(&x)) < 1e-6 {
-                    reduced_exact += 1;
-                } else {
-                    // Only where a leg link pitches near or past vertical (the Euler chart's two branches).
-                    let steep = e[5..].iter().map(|a| a[1].abs()).fold(0.0, f64::max);
-                    assert!(steep > 0.9, "{}/{file} frame {k}: reduced FK off although no link is near ±π/2 (max |θ| {steep})", dir.display());
+                // The skeleton's 28 coordinates of this pose: x itself for base, spine, neck and tail.
+                let c = sk.coords_from_absolute(&qa).unwrap();
+                for i in 0..16 {
+                    assert!(
+                        (c[i] - x[i]).abs() < 1e-8,
+                        "{}/{file} frame {k}: coordinate {i} {} vs x {}",
+                        dir.display(),
+                        c[i],
+                        x[i]
+                    );
                 }
+                legs_differ += (16..28).filter(|&i| (c[i] - x[i]).abs() > 1e-6).count();
+                // FK(28) reproduces FK(54), in every frame.
+                let fk = sk.markers(&c);
+                let dfk = (0..24)
+                    .flat_map(|l| (0..3).map(move |a| (l, a)))
+                    .map(|(l, a)| (fk[l][a] - m[l][a]).abs())
+                    .fold(0.0, f64::max);
+                let eps = hinge_violation(&sk, &f);
+                assert!(
+                    dfk < 1e-6 + eps,
+                    "{}/{file} frame {k}: FK of the 28 coordinates {dfk} m from the 54's (hinge constraint violated by {eps:e} in q)",
+                    dir.display()
+                );
+                loose += usize::from(dfk >= 1e-6);
+                worst_fk = worst_fk.max(dfk);
+                frames += 1;
             }
             assert!(
                 worst < 1e-6,
@@ -610,13 +688,18 @@ fn cheetah24_fk_reproduces_ground_truth_positions_and_com() {
                 dir.display()
             );
             eprintln!(
-                "{}/{file}: reduced-coordinate FK exact in {reduced_exact}/{frames} frames",
+                "{}/{file}: {frames} frames, FK(28) within {worst_fk:.1e} m of FK(54)",
                 dir.display()
             );
+            worst_reduced = worst_reduced.max(worst_fk);
+            all_frames += frames;
             n += 1;
         }
     }
-    assert_eq!(n, 12);
+    assert_eq!(n, 16);
+    eprintln!(
+        "{all_frames} frames: FK(28) within {worst_reduced:.1e} m of FK(54); {loose} frame(s) above 1e-6 m (q off its hinge planes); {legs_differ} leg coordinates differ from the paper's Euler differences by more than 1e-6 rad"
+    );
 }
 
 #[test]
