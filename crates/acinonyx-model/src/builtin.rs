@@ -327,8 +327,9 @@ pub const CHEETAH24_COORDS: [&str; 28] = [
 ];
 
 /// The monocular paper's 24-marker cheetah (monocular-reference.md §1–4) with the link parameters of
-/// `animal`. Coordinates are the 28 reduced coordinates; the leg and tail angles not in them follow from
-/// the holonomic joint constraints. Marker σ is the paper's 2·σ_l.
+/// `animal`. Coordinates are the 28 reduced coordinates: the paper's Euler differences for base, spine,
+/// neck and tail (the tail roll follows from its joint constraint) and the hinge angle of each leg joint
+/// (hinge-y, with the paper's names and signs; see the comment at the legs). Marker σ is the paper's 2·σ_l.
 pub fn cheetah24(animal: &str) -> Skeleton {
     let p = cheetah_params(animal);
     let (p6, t3, h) = (PI / 6.0, 2.0 * PI / 3.0, 3.0 * PI / 4.0);
@@ -486,6 +487,21 @@ pub fn cheetah24(animal: &str) -> Skeleton {
         ),
     ];
     // Paper link order (the order of its 54 absolute coordinates): UFL LFL HFL UFR LFR HFR UBL LBL UBR LBR HBL HBR.
+    //
+    // The legs' joints are hinge-y: the coordinate is the hinge angle (ufl_theta = −α for
+    // R_UFL = R_bodyF·Ry(α)), not the paper's Euler difference bodyF_θ − UFL_θ with φ, ψ solved from the
+    // revolute constraint (revolute-y). That difference does not determine the pose: for a given pitch
+    // two hinge angles satisfy the constraint, both with the same y axis, so every link below is the
+    // same too and x alone cannot tell them apart. With revolute-y (the branch whose hinge angle is
+    // nearest the Euler difference) FK(28) missed FK(54) of the paper's reference files by up to 0.33 m
+    // in 147 of their 664 frames (99 of the 498 of gt_multiview, paper_default and paper_data_driven,
+    // up to 0.26 m), the wrong branch in 135 of 7968 leg-link frames, wherever a leg link is near
+    // horizontal with its hinge axis tilted (there the paper's optimiser, free in all 54 angles, had let
+    // the link's roll and yaw wander, e.g. φ = 2.84, θ = −1.72). With hinge-y, FK(28) of
+    // `coords_from_absolute(q)` is within 2.2e-6 m of FK(54) in every frame (1e-6 m in all but one,
+    // where the paper's q itself leaves the hinge plane by 2.8e-5 rad). The leg coordinates equal the
+    // paper's Euler differences where the hinge axis is horizontal (median difference 4e-3 rad over the
+    // reference frames; a rolled body makes them differ more).
     let leg_links = |(u, l, hk, parent, origin, q, c): LegSpec| {
         [
             body(
@@ -585,7 +601,7 @@ pub fn cheetah24(animal: &str) -> Skeleton {
         name: "cheetah-24".into(),
         description: format!(
             "Monocular-paper cheetah (da Silva et al.): 17 links, 24 markers, 28 reduced coordinates \
-             (differences of absolute z-y-x Euler angles); link parameters of '{animal}'"
+             (differences of absolute z-y-x Euler angles, hinge angles for the legs); link parameters of '{animal}'"
         ),
         convention: Convention::EulerDifference,
         coordinates,
@@ -596,6 +612,36 @@ pub fn cheetah24(animal: &str) -> Skeleton {
 }
 
 /// Names accepted by [`builtin`].
+/// cheetah-24's coordinates of a pose given in the monocular paper's 28 reduced coordinates (its
+/// `dataset_full_pose.csv`, the `x` of its result files): base, spine, neck and tail are the same; each
+/// leg's Euler differences are read as the paper's revolute constraint reads them (φ, ψ solved, of the two
+/// branches the one whose hinge angle is nearest the Euler difference) and given as hinge angles.
+/// Over the paper's training set the leg coordinates change by a median 3.5e-3 rad (p90 0.12 rad).
+pub fn cheetah24_from_paper_coords(x: &[f64; 28]) -> [f64; 28] {
+    use std::sync::OnceLock;
+    static SK: OnceLock<(Skeleton, Skeleton)> = OnceLock::new();
+    let (paper, hinge) = SK.get_or_init(|| {
+        let hinge = cheetah24("acinoset");
+        let text = hinge
+            .to_toml()
+            .replace("kind = \"hinge-y\"", "kind = \"revolute-y\"");
+        let spec: SkeletonSpec = toml::from_str(&text).expect("built-in skeleton serialises");
+        let paper = Skeleton::from_spec(spec, "built-in cheetah-24 (paper's legs)")
+            .expect("built-in skeleton is valid");
+        (paper, hinge)
+    });
+    let mut q = vec![x[0], x[1], x[2]];
+    for e in paper.absolute_euler(x) {
+        q.extend(e);
+    }
+    let c = hinge
+        .coords_from_absolute(&q)
+        .expect("euler-difference skeleton");
+    let mut out = *x;
+    out.copy_from_slice(&c);
+    out
+}
+
 pub const BUILTIN_NAMES: [&str; 2] = ["acinoset", "cheetah-24"];
 
 /// A built-in skeleton by name; `animal` selects the cheetah-24 link parameters.

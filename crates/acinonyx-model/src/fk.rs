@@ -430,13 +430,12 @@ impl Skeleton {
             let pa = link.parent.map_or([None, None, None], |pi| lin[pi].clone());
             let zero = Some(vec![0.0; p]);
             let row = match (kind, link.parent) {
-                (EulerJointKind::Root, _) | (_, None) => [phi, theta, psi]
-                    .map(|r| r.map(unit).or_else(|| zero.clone())),
-                (EulerJointKind::Free, _) => [
-                    plus(&pa[0], phi),
-                    plus(&pa[1], theta),
-                    plus(&pa[2], psi),
-                ],
+                (EulerJointKind::Root, _) | (_, None) => {
+                    [phi, theta, psi].map(|r| r.map(unit).or_else(|| zero.clone()))
+                }
+                (EulerJointKind::Free, _) => {
+                    [plus(&pa[0], phi), plus(&pa[1], theta), plus(&pa[2], psi)]
+                }
                 (EulerJointKind::RevoluteY | EulerJointKind::HingeY, _) => {
                     [None, plus(&pa[1], theta), None]
                 }

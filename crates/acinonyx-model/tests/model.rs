@@ -580,7 +580,8 @@ fn cheetah24_fk_reproduces_ground_truth_positions_and_com() {
                 &std::fs::read_to_string(dir.join("reference").join(file)).unwrap(),
             )
             .unwrap();
-            let (mut worst, mut worst_com, mut worst_x, mut worst_fk) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+            let (mut worst, mut worst_com, mut worst_x, mut worst_fk) =
+                (0.0f64, 0.0f64, 0.0f64, 0.0f64);
             let mut frames = 0;
             let vec = |v: &serde_json::Value| -> Vec<f64> {
                 v.as_array()

@@ -39,6 +39,23 @@ pub struct PriorTrainArgs {
     /// Number of EM restarts (best log-likelihood kept).
     #[arg(long, default_value_t = 4)]
     pub restarts: usize,
+    /// What the training coordinates are. `paper`: the monocular paper's reduced coordinates (Euler
+    /// differences for the legs, as in its `dataset_full_pose.csv`), converted into cheetah-24's (hinge
+    /// angles for the legs) before training; `skeleton`: already cheetah-24's (the `states.csv` of
+    /// reconstructions). `auto`: `paper` for a pose-dataset CSV, `skeleton` for a folder.
+    #[arg(long, value_enum, default_value_t = Coordinates::Auto)]
+    pub coordinates: Coordinates,
+}
+
+/// The coordinates of the training data (see [`PriorTrainArgs::coordinates`]).
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Coordinates {
+    /// `paper` for a file, `skeleton` for a folder.
+    Auto,
+    /// The monocular paper's reduced coordinates (converted).
+    Paper,
+    /// cheetah-24's own coordinates (used as they are).
+    Skeleton,
 }
 
 impl PriorTrainArgs {
@@ -65,7 +82,21 @@ impl PriorTrainArgs {
 /// Trains a prior, writes it atomically to `--out` and prints the training metrics.
 pub fn run_train(args: &PriorTrainArgs) -> anyhow::Result<()> {
     let start = std::time::Instant::now();
-    let data = Dataset::load(&args.data)?;
+    let mut data = Dataset::load(&args.data)?;
+    let paper = match args.coordinates {
+        Coordinates::Auto => !args.data.is_dir(),
+        Coordinates::Paper => true,
+        Coordinates::Skeleton => false,
+    };
+    if paper {
+        // The paper's leg Euler differences do not determine the pose; the prior is trained on the
+        // hinge angles the solver uses (acinonyx_model::builtin::cheetah24_from_paper_coords).
+        for seg in &mut data.segments {
+            for x in &mut seg.states {
+                *x = acinonyx_model::builtin::cheetah24_from_paper_coords(x);
+            }
+        }
+    }
     let load_s = start.elapsed().as_secs_f64();
     let prior = train(&data, &args.options())?;
     prior
