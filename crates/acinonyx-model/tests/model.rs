@@ -647,13 +647,11 @@ fn cheetah24_fk_reproduces_ground_truth_positions_and_com() {
                 }
                 // The skeleton's 28 coordinates of this pose: x itself for base, spine, neck and tail.
                 let c = sk.coords_from_absolute(&qa).unwrap();
-                for i in 0..16 {
+                for (i, (a, b)) in c.iter().zip(&x).take(16).enumerate() {
                     assert!(
-                        (c[i] - x[i]).abs() < 1e-8,
-                        "{}/{file} frame {k}: coordinate {i} {} vs x {}",
-                        dir.display(),
-                        c[i],
-                        x[i]
+                        (a - b).abs() < 1e-8,
+                        "{}/{file} frame {k}: coordinate {i} {a} vs x {b}",
+                        dir.display()
                     );
                 }
                 legs_differ += (16..28).filter(|&i| (c[i] - x[i]).abs() > 1e-6).count();
