@@ -20,9 +20,13 @@
 //! solver accept an increase. Residual blocks are evaluated in parallel (rayon) but assembled
 //! sequentially in block order, so results are bit-identical run to run. Linear blocks without a loss
 //! ([`CostFunction::is_linear`]) contribute a constant `JᵀJ`, assembled once per solve.
+//!
+//! At a solution, [`Problem::covariance_blocks`] gives the parameter blocks' Gauss–Newton covariance
+//! (the band of the normal matrix's inverse by selected inversion; see the `covariance` module).
 
 mod check;
 mod cost_function;
+mod covariance;
 mod lm;
 mod loss;
 mod normal_equations;
@@ -34,6 +38,7 @@ mod test_costs;
 
 pub use check::check_jacobians;
 pub use cost_function::CostFunction;
+pub use covariance::{CovarianceError, CovarianceOptions};
 pub use lm::{IterationInfo, SolverOptions, Summary, Termination, Timing};
 pub use loss::{CauchyLoss, LossFunction, LossValue, RedescendingLoss};
 pub use problem::{ParameterBlock, Problem};

@@ -160,7 +160,7 @@ impl Problem {
         let mut g = vec![0.0; n];
         // JᵀJ of the constant blocks, assembled once (in h, which every linearisation overwrites) and
         // kept as its non-zeros (a motion model on coordinates fills a small part of its block pairs).
-        self.linearise(&pat, &mut h, &mut g, None);
+        self.linearise(&pat, &mut h, &mut g, None, None);
         let constant = ConstantPart::new(&pat, &h, &g, &self.x);
         let mut lambda = opts.initial_damping;
         let mut nu = 2.0f64;
@@ -176,7 +176,7 @@ impl Problem {
             summary.iterations = it + 1;
             if need_linearise {
                 let tl = Instant::now();
-                self.linearise(&pat, &mut h, &mut g, Some(&constant));
+                self.linearise(&pat, &mut h, &mut g, Some(&constant), None);
                 timing.jacobian_evaluation += tl.elapsed().as_secs_f64();
                 need_linearise = false;
                 // Active set: at a bound with the gradient pushing outwards.

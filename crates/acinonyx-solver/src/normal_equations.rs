@@ -12,12 +12,16 @@ impl Problem {
     /// which are then not evaluated at all: their H_c = Σ 2JᵀJ, which H starts from, and b_c, with their
     /// gradient 2Jᵀr = H_c·x + b_c because r = J·x + r₀. None: assemble the constant blocks only (once
     /// per solve, to compute H_c and their gradient at the current point).
+    ///
+    /// `term_scale`: None, or a factor per term (by term index) that multiplies each residual block's
+    /// contribution (for the covariance, which may rescale a term by its estimated noise).
     pub(crate) fn linearise(
         &self,
         pat: &Pattern,
         h: &mut [f64],
         g: &mut [f64],
         constant: Option<&ConstantPart>,
+        term_scale: Option<&[f64]>,
     ) {
         match constant {
             Some(c) => {
@@ -63,6 +67,7 @@ impl Problem {
                 continue; // skipped (see `constant`), or outside the domain: not at an accepted point
             };
             let m = r.len();
+            let scale = term_scale.map_or(1.0, |s| s[rb.term]);
             // Per residual: gradient weight 2ρ′ and curvature weight 2w.
             w.clear();
             wg.clear();
@@ -70,12 +75,12 @@ impl Problem {
                 match &rb.loss {
                     Some(l) => {
                         let v = l.evaluate(ri * ri);
-                        wg.push(2.0 * v.d_rho * ri);
-                        w.push(2.0 * v.weight);
+                        wg.push(2.0 * scale * v.d_rho * ri);
+                        w.push(2.0 * scale * v.weight);
                     }
                     None => {
-                        wg.push(2.0 * ri);
-                        w.push(2.0);
+                        wg.push(2.0 * scale * ri);
+                        w.push(2.0 * scale);
                     }
                 }
             }
