@@ -32,6 +32,7 @@ mod monocular;
 mod reconstruct;
 mod robust;
 mod triangulation;
+mod uncertainty;
 mod zero_pose;
 
 pub use build::{build, FteProblem};
@@ -44,3 +45,4 @@ pub use input::{
 pub use monocular::MAX_MONOCULAR_RANGE;
 pub use reconstruct::{reconstruct, Solution};
 pub use triangulation::{triangulate, triangulate_robust};
+pub use uncertainty::{marker_uncertainty, measurement_scale, MarkerUncertainty};

@@ -92,13 +92,13 @@ pub fn absolute_from(o: &State, r: &State) -> State {
     s
 }
 
+/// One partial derivative: `(row, column, value)`.
+pub type Partial = (usize, usize, f64);
+
 /// Non-identity partial derivatives of [`relative_to`]: `(row, column, ∂o_row/∂s_column)` with respect
 /// to `s` and `(row, column, ∂o_row/∂r_column)` with respect to `r`. Every other entry of `∂o/∂s` is the
 /// identity's and of `∂o/∂r` zero.
-pub fn relative_to_jacobian(
-    s: &State,
-    r: &State,
-) -> ([(usize, usize, f64); 4], [(usize, usize, f64); 8]) {
+pub fn relative_to_jacobian(s: &State, r: &State) -> ([Partial; 4], [Partial; 8]) {
     let (sn, cs) = r[BASE_PSI].sin_cos();
     let o = relative_to(s, r);
     let ds = [

@@ -97,20 +97,28 @@ impl Problem {
             }
         }
         band.cholesky()?;
-        let z = band.selected_inverse();
-        Ok(blocks
+        // Which requested block (and position in it) each unknown belongs to.
+        let mut owner = vec![None; n];
+        for (r, &b) in blocks.iter().enumerate() {
+            let pb = &self.blocks[b];
+            for k in 0..pb.size {
+                owner[pb.offset + k] = Some((r, k));
+            }
+        }
+        let mut out: Vec<Vec<f64>> = blocks
             .iter()
-            .map(|&b| {
-                let pb = &self.blocks[b];
-                let mut c = vec![0.0; pb.size * pb.size];
-                for r in 0..pb.size {
-                    for s in 0..pb.size {
-                        c[r * pb.size + s] = 2.0 * z.get(pb.offset + r, pb.offset + s);
-                    }
+            .map(|&b| vec![0.0; self.blocks[b].size * self.blocks[b].size])
+            .collect();
+        band.selected_inverse(|i, j, z| {
+            if let (Some((ri, ki)), Some((rj, kj))) = (owner[i], owner[j]) {
+                if ri == rj {
+                    let sz = self.blocks[blocks[ri]].size;
+                    out[ri][ki * sz + kj] = 2.0 * z;
+                    out[ri][kj * sz + ki] = 2.0 * z;
                 }
-                c
-            })
-            .collect())
+            }
+        });
+        Ok(out)
     }
 }
 
@@ -181,22 +189,47 @@ impl Band {
         Ok(())
     }
 
-    /// The band of Z = H⁻¹ from the factor L in `self` (Takahashi's recurrence, last column first).
-    fn selected_inverse(&self) -> Band {
+    /// The band of Z = H⁻¹ from the factor L in `self` by Takahashi's recurrence, last column first;
+    /// `visit(i, j, Z_ij)` receives every entry of the band (i ≥ j) once. Column j needs the band of
+    /// columns j+1..j+b only, `Z_col = −Z_window·l / L_jj` with `l` column j of L below the diagonal
+    /// and `Z_window` the dense b×b block of Z just below-right of it, kept in a circular buffer (row
+    /// and column of index i at slot i mod (b + 1)), so memory is O(b²) and every product runs over
+    /// contiguous memory.
+    fn selected_inverse(&self, mut visit: impl FnMut(usize, usize, f64)) {
         let (n, b) = (self.n, self.b);
-        let mut z = Band::new(n, b);
+        // b + 1 slots: the window's b indices and index j, whose slot is that of index j + b + 1.
+        let ws = b + 1;
+        let mut w = vec![0.0; ws * ws];
+        let mut l = vec![0.0; b];
+        let mut z = vec![0.0; b + 1];
+        let dot = |a: &[f64], c: &[f64]| a.iter().zip(c).map(|(x, y)| x * y).sum::<f64>();
         for j in (0..n).rev() {
             let hi = (j + b).min(n - 1);
-            let ljj = self.get(j, j);
-            // Off-diagonal entries of column j, from the bottom: Z_ij = −Σ_{k>j} L_kj Z_ik / L_jj.
-            for i in (j + 1..=hi).rev() {
-                let s: f64 = (j + 1..=hi).map(|k| self.get(k, j) * z.get(i, k)).sum();
-                *z.at_mut(i, j) = -s / ljj;
+            let m = hi - j;
+            for (k, lk) in l[..m].iter_mut().enumerate() {
+                *lk = self.get(j + 1 + k, j);
             }
-            let s: f64 = (j + 1..=hi).map(|k| self.get(k, j) * z.get(k, j)).sum();
-            *z.at_mut(j, j) = (1.0 / ljj - s) / ljj;
+            let ljj = self.get(j, j);
+            let start = (j + 1) % ws;
+            let first = m.min(ws - start);
+            for ii in 0..m {
+                let row = &w[((j + 1 + ii) % ws) * ws..((j + 1 + ii) % ws + 1) * ws];
+                let s = dot(&row[start..start + first], &l[..first])
+                    + dot(&row[..m - first], &l[first..m]);
+                z[ii + 1] = -s / ljj;
+            }
+            z[0] = (1.0 / ljj - dot(&l[..m], &z[1..=m])) / ljj;
+            let sj = j % ws;
+            w[sj * ws + sj] = z[0];
+            for (k, &zk) in z[..=m].iter().enumerate().skip(1) {
+                let sk = (j + k) % ws;
+                w[sj * ws + sk] = zk;
+                w[sk * ws + sj] = zk;
+            }
+            for (k, &zk) in z[..=m].iter().enumerate() {
+                visit(j + k, j, zk);
+            }
         }
-        z
     }
 }
 

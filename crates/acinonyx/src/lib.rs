@@ -28,6 +28,7 @@ pub mod plots;
 pub mod run;
 pub mod states;
 pub mod trial;
+pub mod uncertainty;
 
 pub use options::{Method, ReconstructOptions};
 pub use run::{reconstruct, Progress, Reconstruction};

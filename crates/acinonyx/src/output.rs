@@ -45,6 +45,30 @@ pub fn positions_csv(frames: &[i64], markers: &[String], pos: &[Vec<Option<[f64;
     s
 }
 
+/// `frame,marker,cxx,cxy,cxz,cyy,cyz,czz`: each marker position's covariance (m²); empty fields where
+/// there is none.
+pub fn uncertainty_csv(
+    frames: &[i64],
+    markers: &[String],
+    cov: &[Vec<Option<[f64; 6]>>],
+) -> String {
+    let mut s = String::from("frame,marker,cxx,cxy,cxz,cyy,cyz,czz\n");
+    for (f, row) in frames.iter().zip(cov) {
+        for (m, c) in markers.iter().zip(row) {
+            match c {
+                Some(c) if c.iter().all(|v| v.is_finite()) => writeln!(
+                    s,
+                    "{f},{m},{},{},{},{},{},{}",
+                    c[0], c[1], c[2], c[3], c[4], c[5]
+                )
+                .unwrap(),
+                _ => writeln!(s, "{f},{m},,,,,,").unwrap(),
+            }
+        }
+    }
+    s
+}
+
 /// `frame` + one column per generalised coordinate.
 pub fn states_csv(frames: &[i64], names: &[String], q: &[Vec<f64>]) -> Result<String> {
     let mut s = format!("frame,{}\n", names.join(","));
@@ -72,6 +96,10 @@ impl Reconstruction {
                 states_csv(&self.frames, &self.coordinates, q)?.into_bytes(),
             ));
         }
+        files.push((
+            "uncertainty.csv".into(),
+            uncertainty_csv(&self.frames, &self.markers, &self.uncertainty).into_bytes(),
+        ));
         if plots && acinonyx_plot::font_available() {
             files.push((
                 "reprojection.svg".into(),

@@ -36,6 +36,9 @@ pub struct Reconstruction {
     pub cameras: Vec<String>,
     /// Reprojection errors of the used observations: (camera, marker, px).
     pub reprojection: Vec<(usize, usize, f64)>,
+    /// Per frame, per marker: the position's covariance `[cxx, cxy, cxz, cyy, cyz, czz]` (m²); `None`
+    /// where the method placed no point or the point is not determined.
+    pub uncertainty: Vec<Vec<Option<[f64; 6]>>>,
     /// Everything summary.json holds.
     pub summary: Value,
 }
@@ -65,7 +68,7 @@ pub fn reconstruct(
         .max_iterations
         .unwrap_or_else(|| acinonyx_fte::default_max_iterations(input.cameras.len(), seeded));
 
-    let (positions, states, mut summary) = match opts.method {
+    let (positions, states, uncertainty, mut summary) = match opts.method {
         Method::Tri => {
             let tri = acinonyx_fte::triangulate(input, opts.likelihood)?;
             let n_none = tri.iter().flatten().filter(|p| p.is_none()).count();
@@ -77,13 +80,17 @@ pub fn reconstruct(
                 );
             }
             let s = json!({"method": "tri", "solve_seconds": t0.elapsed().as_secs_f64(), "untriangulated_marker_frames": n_none});
-            (tri, None, s)
+            let (unc, scale) = crate::uncertainty::triangulation(input, &tri, opts.likelihood)?;
+            let mut s = s;
+            s["measurement_scale_px"] = json!(scale);
+            (tri, None, unc, s)
         }
         Method::Fte => {
             let (q, s) = fte(trial, opts, &options, seeded, progress)?;
-            (q.0, Some(q.1), s)
+            (q.0, Some(q.1), q.2, s)
         }
     };
+    let uncertainty_summary = crate::uncertainty::summary(input, &positions, &uncertainty)?;
 
     // Reprojection statistics on the observations that pass the threshold.
     let full_pos: Vec<Vec<[f64; 3]>> = positions
@@ -128,6 +135,7 @@ pub fn reconstruct(
     obj.insert("fps".into(), json!(trial.fps));
     obj.insert("likelihood_threshold".into(), json!(opts.likelihood));
     obj.insert("reprojection_px".into(), reproj);
+    obj.insert("uncertainty".into(), uncertainty_summary);
     obj.insert("load_seconds".into(), json!(trial.load_seconds));
     obj.insert(
         "total_seconds".into(),
@@ -149,11 +157,19 @@ pub fn reconstruct(
         states,
         cameras,
         reprojection: errs,
+        uncertainty,
         summary,
     })
 }
 
-type FteResult = ((Vec<Vec<Option<[f64; 3]>>>, Vec<Vec<f64>>), Value);
+type FteResult = (
+    (
+        Vec<Vec<Option<[f64; 3]>>>,
+        Vec<Vec<f64>>,
+        Vec<Vec<Option<[f64; 6]>>>,
+    ),
+    Value,
+);
 
 /// A solve that stopped without a solution is an error naming why.
 fn check_solved(s: &Summary, what: &str) -> Result<()> {
@@ -241,10 +257,12 @@ fn fte(
     };
     let mut q = block_values(&fp);
     let mut second_pass = None;
+    let mut final_input = std::borrow::Cow::Borrowed(input);
     if let Some(px) = opts.outlier_px {
         let pos: Vec<Vec<[f64; 3]>> = q.iter().map(|qf| skeleton.markers(qf)).collect();
         let (input2, removed) = acinonyx_fte::without_gross_outliers(input, &pos, px)?;
         fp = acinonyx_fte::build(&input2, options, &q)?;
+        final_input = std::borrow::Cow::Owned(input2);
         if fp.used == 0 {
             bail!("--outlier-px {px}: every 2-D point lies farther than {px} px from the first solution; nothing left to fit");
         }
@@ -270,6 +288,14 @@ fn fte(
         .iter()
         .map(|qf| skeleton.markers(qf).into_iter().map(Some).collect())
         .collect();
+    let tu = Instant::now();
+    let unc = acinonyx_fte::marker_uncertainty(&fp, &final_input, options)?;
+    let uncertainty_seconds = tu.elapsed().as_secs_f64();
+    let unc_rows: Vec<Vec<Option<[f64; 6]>>> = unc
+        .covariance
+        .iter()
+        .map(|row| row.iter().map(|c| Some(*c)).collect())
+        .collect();
     let (m_model, m_meas) =
         acinonyx_fte::acinoset_objective(input, &q, opts.likelihood, &options.loss)?;
     let sj = json!({
@@ -283,6 +309,8 @@ fn fte(
         "init_iterations": init_summary.as_ref().map(|x| x.iterations),
         "solve_seconds": ts.elapsed().as_secs_f64(),
         "solver_timing": s.timing,
+        "uncertainty_seconds": uncertainty_seconds,
+        "measurement_scale": unc.measurement_scale,
         "final_cost": s.final_cost,
         "initial_cost": s.initial_cost,
         "final_cost_per_term": s.term_costs.iter().map(|(k, v)| (k.clone(), json!(v))).collect::<serde_json::Map<_, _>>(),
@@ -295,5 +323,5 @@ fn fte(
         "residuals": s.num_residuals,
         "solver_log": s.log.iter().map(|i| json!({"iteration": i.iteration, "cost": i.cost, "damping": i.damping, "accepted": i.accepted, "active_bounds": i.active_bounds})).collect::<Vec<_>>(),
     });
-    Ok(((pos, q), sj))
+    Ok(((pos, q, unc_rows), sj))
 }
