@@ -122,6 +122,24 @@ impl Problem {
     }
 }
 
+/// Σ aᵢbᵢ over the shorter length, with four independent partial sums (the compiler cannot reorder a
+/// floating-point reduction itself, so a plain sum runs one add at a time); the order is fixed, so the
+/// result is the same on every run.
+fn dot4(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0f64; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for k in 0..4 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    let tail: f64 = ra.iter().zip(rb).map(|(x, y)| x * y).sum();
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
 /// A symmetric band matrix by its lower triangle, rows stored contiguously: `v[i·(b+1) + k]` is entry
 /// `(i, i − b + k)`; entries before column 0 are zero padding.
 struct Band {
@@ -165,12 +183,7 @@ impl Band {
             let lo_i = i.saturating_sub(b);
             for j in lo_i..=i {
                 let lo = lo_i.max(j.saturating_sub(b));
-                let dot: f64 = self
-                    .row(i, lo)
-                    .iter()
-                    .zip(&self.row(j, lo)[..j - lo])
-                    .map(|(a, c)| a * c)
-                    .sum();
+                let dot = dot4(self.row(i, lo), &self.row(j, lo)[..j - lo]);
                 let hij = self.get(i, j);
                 if i == j {
                     let d = hij - dot;
@@ -196,29 +209,39 @@ impl Band {
     /// and column of index i at slot i mod (b + 1)), so memory is O(b²) and every product runs over
     /// contiguous memory.
     fn selected_inverse(&self, mut visit: impl FnMut(usize, usize, f64)) {
+        use faer::{Accum, MatMut, MatRef, Par};
         let (n, b) = (self.n, self.b);
         // b + 1 slots: the window's b indices and index j, whose slot is that of index j + b + 1.
         let ws = b + 1;
         let mut w = vec![0.0; ws * ws];
-        let mut l = vec![0.0; b];
+        let mut l = vec![0.0; ws]; // column j of L below the diagonal, by slot (0 in j's own slot)
+        let mut y = vec![0.0; ws];
         let mut z = vec![0.0; b + 1];
-        let dot = |a: &[f64], c: &[f64]| a.iter().zip(c).map(|(x, y)| x * y).sum::<f64>();
         for j in (0..n).rev() {
             let hi = (j + b).min(n - 1);
             let m = hi - j;
-            for (k, lk) in l[..m].iter_mut().enumerate() {
-                *lk = self.get(j + 1 + k, j);
+            l.fill(0.0);
+            for k in 0..m {
+                l[(j + 1 + k) % ws] = self.get(j + 1 + k, j);
             }
             let ljj = self.get(j, j);
-            let start = (j + 1) % ws;
-            let first = m.min(ws - start);
-            for ii in 0..m {
-                let row = &w[((j + 1 + ii) % ws) * ws..((j + 1 + ii) % ws + 1) * ws];
-                let s = dot(&row[start..start + first], &l[..first])
-                    + dot(&row[..m - first], &l[first..m]);
-                z[ii + 1] = -s / ljj;
+            // y = W·l over the slots: the rows of the window's indices are Σ_k Z_ik L_kj; the row of
+            // j's slot (stale) is not used, and its column meets l's zero.
+            faer::linalg::matmul::matmul(
+                MatMut::from_column_major_slice_mut(&mut y, ws, 1),
+                Accum::Replace,
+                MatRef::from_column_major_slice(&w, ws, ws),
+                MatRef::from_column_major_slice(&l, ws, 1),
+                1.0,
+                Par::Seq,
+            );
+            let mut diag = 0.0;
+            for k in 1..=m {
+                let sk = (j + k) % ws;
+                z[k] = -y[sk] / ljj;
+                diag += l[sk] * z[k];
             }
-            z[0] = (1.0 / ljj - dot(&l[..m], &z[1..=m])) / ljj;
+            z[0] = (1.0 / ljj - diag) / ljj;
             let sj = j % ws;
             w[sj * ws + sj] = z[0];
             for (k, &zk) in z[..=m].iter().enumerate().skip(1) {
