@@ -236,10 +236,10 @@ impl Band {
                 Par::Seq,
             );
             let mut diag = 0.0;
-            for k in 1..=m {
+            for (k, zk) in z[..=m].iter_mut().enumerate().skip(1) {
                 let sk = (j + k) % ws;
-                z[k] = -y[sk] / ljj;
-                diag += l[sk] * z[k];
+                *zk = -y[sk] / ljj;
+                diag += l[sk] * *zk;
             }
             z[0] = (1.0 / ljj - diag) / ljj;
             let sj = j % ws;
