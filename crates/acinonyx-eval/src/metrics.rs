@@ -699,6 +699,47 @@ mod tests {
     }
 
     #[test]
+    fn uneven_missing_data_gives_the_mean_of_per_marker_means() {
+        // Markers a, b, c, d are 10, 20, 30, 60 mm off in y; marker a is missing in 8 of 10 frames, so a
+        // flat mean over (frame, marker) pairs weights it less than the others and differs from the mean of
+        // per-marker means (MPE 35 mm against 30 mm, MPJPE 15.42 mm against 16.33 mm).
+        let r = synthetic(10, 0);
+        let off = [0.010, 0.020, 0.030, 0.060];
+        let mut e = r.clone();
+        for (k, row) in e.positions.iter_mut().enumerate() {
+            for (l, p) in row.iter_mut().enumerate() {
+                p[1] += off[l];
+                if l == 0 && k >= 2 {
+                    *p = [f64::NAN; 3];
+                }
+            }
+        }
+        let m = metrics(&r, &e).unwrap();
+        close(m.mpe_mm, (10.0 + 20.0 + 30.0 + 60.0) / 4.0, 1e-9);
+        // MPJPE: with all four markers present (2 frames) the centroid is 30 mm off, so the root-relative
+        // errors are 20, 10, 0, 30 mm; with a missing (8 frames) it is 110/3 mm off: 50/3, 20/3, 70/3 mm.
+        let (all, three) = (
+            [20.0, 10.0, 0.0, 30.0],
+            [50.0 / 3.0, 20.0 / 3.0, 70.0 / 3.0],
+        );
+        let per = [
+            all[0],
+            (2.0 * all[1] + 8.0 * three[0]) / 10.0,
+            (2.0 * all[2] + 8.0 * three[1]) / 10.0,
+            (2.0 * all[3] + 8.0 * three[2]) / 10.0,
+        ];
+        close(m.mpjpe_mm, per.iter().sum::<f64>() / 4.0, 1e-9);
+        for (pm, want) in m.per_marker.iter().zip(per) {
+            close(pm.mpjpe_mm, want, 1e-9);
+        }
+        let frames: Vec<usize> = m.per_marker.iter().map(|p| p.frames).collect();
+        assert_eq!(frames, [2, 10, 10, 10]);
+        // PCK50 is a fraction of (frame, marker) pairs: 22 of the 32 valid pairs are within 50 mm (a
+        // per-marker mean would give 3/4).
+        close(m.pck50, 22.0 / 32.0, 1e-15);
+    }
+
+    #[test]
     fn cve_needs_fps_and_consecutive_frames() {
         let r = synthetic(10, 0);
         let mut e = r.clone();
