@@ -323,8 +323,59 @@ pub fn fit_gmm<const D: usize>(
     data: &[[f64; D]],
     opts: &GmmOptions,
 ) -> Result<GmmFit<D>, GmmError> {
+    check_fit_input(data.len(), opts)?;
     let k = opts.n_components;
-    let n = data.len();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(opts.seed);
+    let mut best: Option<GmmFit<D>> = None;
+    let mut finals = Vec::with_capacity(opts.restarts);
+    let mut resp = vec![0.0; data.len() * k];
+    for _ in 0..opts.restarts {
+        let labels = kmeans(data, k, &mut rng);
+        let fit = em_from_labels(data, &labels, &mut resp, opts)?;
+        finals.push(fit.mean_log_likelihood);
+        if best
+            .as_ref()
+            .is_none_or(|b| fit.mean_log_likelihood > b.mean_log_likelihood)
+        {
+            best = Some(fit);
+        }
+    }
+    let mut best = best.expect("restarts > 0");
+    best.restart_log_likelihoods = finals;
+    Ok(best)
+}
+
+/// EM started from a given mixture (scikit-learn's `warm_start`): the first E-step uses `init`'s
+/// parameters, then E/M iterations run as in [`fit_gmm`] with `opts.tol`, `opts.max_iter` and
+/// `opts.reg_covar`; `opts.n_components` must equal `init`'s, and `opts.restarts` and `opts.seed` are not
+/// used. For refining a mixture on new data, or checking that a known fit is a fixed point of this EM.
+pub fn fit_gmm_from<const D: usize>(
+    data: &[[f64; D]],
+    init: &GaussianMixture<D>,
+    opts: &GmmOptions,
+) -> Result<GmmFit<D>, GmmError> {
+    check_fit_input(
+        data.len(),
+        &GmmOptions {
+            restarts: 1,
+            ..opts.clone()
+        },
+    )?;
+    if init.n_components() != opts.n_components {
+        return Err(GmmError::Invalid(format!(
+            "the initial mixture has {} components but n_components = {}",
+            init.n_components(),
+            opts.n_components
+        )));
+    }
+    let mut resp = vec![0.0; data.len() * opts.n_components];
+    let mut fit = em(data, init.clone(), &mut resp, opts)?;
+    fit.restart_log_likelihoods = vec![fit.mean_log_likelihood];
+    Ok(fit)
+}
+
+fn check_fit_input(n: usize, opts: &GmmOptions) -> Result<(), GmmError> {
+    let k = opts.n_components;
     if k == 0 || opts.restarts == 0 || opts.max_iter == 0 {
         return Err(GmmError::Invalid(
             "n_components, restarts and max_iter must be positive".into(),
@@ -338,46 +389,56 @@ pub fn fit_gmm<const D: usize>(
     if n < k.max(2) {
         return Err(GmmError::TooFewSamples { n, k });
     }
-    let mut rng = rand::rngs::StdRng::seed_from_u64(opts.seed);
-    let mut best: Option<GmmFit<D>> = None;
-    let mut finals = Vec::with_capacity(opts.restarts);
-    let mut resp = vec![0.0; n * k];
-    for _ in 0..opts.restarts {
-        let labels = kmeans(data, k, &mut rng);
-        resp.iter_mut().for_each(|r| *r = 0.0);
-        for (i, &l) in labels.iter().enumerate() {
-            resp[i * k + l] = 1.0;
-        }
-        let mut gmm = m_step(data, &resp, k, opts.reg_covar)?;
-        let mut history = Vec::new();
-        let mut converged = false;
-        let mut prev = f64::NEG_INFINITY;
-        for _ in 0..opts.max_iter {
-            let ll = e_step(&gmm, data, &mut resp);
-            history.push(ll);
-            gmm = m_step(data, &resp, k, opts.reg_covar)?;
-            if (ll - prev).abs() < opts.tol {
-                converged = true;
-                break;
-            }
-            prev = ll;
-        }
-        let ll = gmm.mean_log_likelihood(data);
-        finals.push(ll);
-        if best.as_ref().is_none_or(|b| ll > b.mean_log_likelihood) {
-            best = Some(GmmFit {
-                mixture: gmm,
-                mean_log_likelihood: ll,
-                n_iter: history.len(),
-                converged,
-                history,
-                restart_log_likelihoods: Vec::new(),
-            });
-        }
+    Ok(())
+}
+
+/// EM from hard labels: their M-step, then [`em`]; `resp` is n × k scratch.
+fn em_from_labels<const D: usize>(
+    data: &[[f64; D]],
+    labels: &[usize],
+    resp: &mut [f64],
+    opts: &GmmOptions,
+) -> Result<GmmFit<D>, GmmError> {
+    let k = opts.n_components;
+    resp.iter_mut().for_each(|r| *r = 0.0);
+    for (i, &l) in labels.iter().enumerate() {
+        resp[i * k + l] = 1.0;
     }
-    let mut best = best.expect("restarts > 0");
-    best.restart_log_likelihoods = finals;
-    Ok(best)
+    let gmm = m_step(data, resp, k, opts.reg_covar)?;
+    em(data, gmm, resp, opts)
+}
+
+/// E/M iterations from `gmm` until the mean log-likelihood changes by less than `opts.tol` or
+/// `opts.max_iter` E-steps; `resp` is n × k scratch. `restart_log_likelihoods` is left empty.
+fn em<const D: usize>(
+    data: &[[f64; D]],
+    mut gmm: GaussianMixture<D>,
+    resp: &mut [f64],
+    opts: &GmmOptions,
+) -> Result<GmmFit<D>, GmmError> {
+    let k = opts.n_components;
+    let mut history = Vec::new();
+    let mut converged = false;
+    let mut prev = f64::NEG_INFINITY;
+    for _ in 0..opts.max_iter {
+        let ll = e_step(&gmm, data, resp);
+        history.push(ll);
+        gmm = m_step(data, resp, k, opts.reg_covar)?;
+        if (ll - prev).abs() < opts.tol {
+            converged = true;
+            break;
+        }
+        prev = ll;
+    }
+    let ll = gmm.mean_log_likelihood(data);
+    Ok(GmmFit {
+        mixture: gmm,
+        mean_log_likelihood: ll,
+        n_iter: history.len(),
+        converged,
+        history,
+        restart_log_likelihoods: Vec::new(),
+    })
 }
 
 /// E-step: fills `resp` (n × k, row-major) and returns the mean log-likelihood.
@@ -712,6 +773,99 @@ mod tests {
         }
         // the fit is at least as likely as the truth on its own training data
         assert!(fit.mean_log_likelihood >= truth.mean_log_likelihood(&data));
+    }
+
+    #[test]
+    fn one_component_m_step_is_the_sample_mean_and_covariance_plus_reg_covar() {
+        // With K = 1 every responsibility is 1, so one EM iteration from any start gives the sample mean
+        // and the sample covariance (divided by n, as scikit-learn) plus reg_covar on the diagonal only.
+        let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+        let data = toy().sample(&mut rng, 500);
+        let n = data.len() as f64;
+        let mean: [f64; 3] = std::array::from_fn(|a| data.iter().map(|x| x[a]).sum::<f64>() / n);
+        let start = GaussianMixture::from_parts(
+            vec![1.0],
+            vec![[5.0, -5.0, 5.0]],
+            vec![[[2.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 2.0]]],
+        )
+        .unwrap();
+        for reg_covar in [0.0, 1e-6, 0.25] {
+            let opts = GmmOptions {
+                n_components: 1,
+                reg_covar,
+                max_iter: 1,
+                ..Default::default()
+            };
+            let fit = fit_gmm_from(&data, &start, &opts).unwrap();
+            let g = &fit.mixture;
+            assert_eq!(g.weights(), [1.0]);
+            for a in 0..3 {
+                assert!((g.means()[0][a] - mean[a]).abs() < 1e-13);
+                for b in 0..3 {
+                    let s = data
+                        .iter()
+                        .map(|x| (x[a] - mean[a]) * (x[b] - mean[b]))
+                        .sum::<f64>()
+                        / n;
+                    let want = s + if a == b { reg_covar } else { 0.0 };
+                    let got = g.covariances()[0][a][b];
+                    assert!(
+                        (got - want).abs() < 1e-13,
+                        "reg {reg_covar} ({a},{b}): {got} vs {want}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn reg_covar_adds_exactly_to_the_covariance_diagonals() {
+        // One EM iteration from the same mixture has the same responsibilities whatever reg_covar is:
+        // the results differ by exactly reg_covar on every covariance diagonal and nowhere else.
+        let mut rng = rand::rngs::StdRng::seed_from_u64(12);
+        let data = toy().sample(&mut rng, 400);
+        let step = |reg_covar| {
+            let opts = GmmOptions {
+                n_components: 3,
+                reg_covar,
+                max_iter: 1,
+                ..Default::default()
+            };
+            fit_gmm_from(&data, &toy(), &opts).unwrap().mixture
+        };
+        let (a, b) = (step(0.0), step(1e-3));
+        assert_eq!((a.weights(), a.means()), (b.weights(), b.means()));
+        for j in 0..3 {
+            for u in 0..3 {
+                for v in 0..3 {
+                    let d = b.covariances()[j][u][v] - a.covariances()[j][u][v];
+                    let want = if u == v { 1e-3 } else { 0.0 };
+                    assert!((d - want).abs() < 1e-15, "component {j} ({u},{v}): {d}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn warm_start_checks_its_input() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(13);
+        let data = toy().sample(&mut rng, 50);
+        let opts = GmmOptions::default(); // 5 components, toy() has 3
+        assert!(matches!(
+            fit_gmm_from(&data, &toy(), &opts),
+            Err(GmmError::Invalid(m)) if m.contains("3 components")
+        ));
+        let fit = fit_gmm_from(
+            &data,
+            &toy(),
+            &GmmOptions {
+                n_components: 3,
+                ..opts
+            },
+        )
+        .unwrap();
+        assert_eq!(fit.restart_log_likelihoods, [fit.mean_log_likelihood]);
+        assert!((fit.history[0] - toy().mean_log_likelihood(&data)).abs() < 1e-12);
     }
 
     #[test]

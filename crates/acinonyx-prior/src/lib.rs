@@ -45,7 +45,7 @@ pub mod train;
 pub use cli::{run_train, PriorTrainArgs};
 pub use data::{DataError, Dataset, Segment};
 pub use file::{Prior, PriorFileError, TrainingInfo, TrainingMetrics};
-pub use gmm::{fit_gmm, GaussianMixture, GmmError, GmmFit, GmmOptions, PosePrior};
+pub use gmm::{fit_gmm, fit_gmm_from, GaussianMixture, GmmError, GmmFit, GmmOptions, PosePrior};
 pub use motion::{fit_motion, LrMethod, MotionError, MotionFit, MotionOptions, MotionPrior};
 pub use select::{select, SelectOptions, Selection};
 pub use train::{train, TrainOptions};

@@ -71,9 +71,8 @@ fn dataset_has_the_documented_shape() {
     );
 }
 
-#[test]
-#[ignore = "real data: needs ../shared/data"]
-fn reference_gmm_reproduces_its_training_loglik() {
+/// The scikit-learn mixture of `reference_gmm_k5.json` and the file itself.
+fn reference_gmm() -> (PosePrior, Value) {
     let r = reference("reference_gmm_k5.json");
     let means: Vec<[f64; POSE_DIM]> = r["means"]
         .as_array()
@@ -95,36 +94,116 @@ fn reference_gmm_reproduces_its_training_loglik() {
             rows.try_into().unwrap()
         })
         .collect();
-    let g = PosePrior::from_parts(floats(&r["weights"]), means, covs).unwrap();
+    (
+        PosePrior::from_parts(floats(&r["weights"]), means, covs).unwrap(),
+        r,
+    )
+}
+
+#[test]
+#[ignore = "real data: needs ../shared/data"]
+fn reference_gmm_reproduces_its_training_loglik() {
+    let (g, r) = reference_gmm();
     let ll = g.mean_log_likelihood(&dataset().poses());
     let expect = r["mean_loglik_train"].as_f64().unwrap();
     println!("reference GMM evaluated here: {ll:.10} (scikit-learn: {expect:.10})");
     assert!((ll - expect).abs() < 1e-8, "{ll} vs {expect}");
 }
 
+/// Largest parameter differences of `b` from the reference `a` (same component order): weights
+/// (absolute), means (in standard deviations of `a`), covariances (relative to √(Σ_aa Σ_bb) of `a`).
+fn parameter_differences(a: &PosePrior, b: &PosePrior) -> [f64; 3] {
+    let mut d = [0.0f64; 3];
+    for j in 0..a.n_components() {
+        let (ca, cb) = (&a.covariances()[j], &b.covariances()[j]);
+        d[0] = d[0].max((a.weights()[j] - b.weights()[j]).abs());
+        for u in 0..POSE_DIM {
+            d[1] = d[1].max((a.means()[j][u] - b.means()[j][u]).abs() / ca[u][u].sqrt());
+            for v in 0..POSE_DIM {
+                d[2] = d[2].max((ca[u][v] - cb[u][v]).abs() / (ca[u][u] * ca[v][v]).sqrt());
+            }
+        }
+    }
+    d
+}
+
+/// Our E- and M-step against scikit-learn's, parameter by parameter.
+///
+/// scikit-learn's k-means initialisation (NumPy's Mersenne Twister inside `KMeans`) cannot be
+/// reproduced here, and its fit is not a converged optimum: it stopped where the log-likelihood gain
+/// of one iteration fell below `tol` = 1e-3, but EM continued from it climbs on (to 4.795 with the same
+/// `tol`, to 4.847 when run out), its means moving by 0.12–0.34 standard deviations. A fit from
+/// another start — even from the reference's own hard labels — therefore cannot be held to it
+/// closely. What can be: one EM iteration started from the reference's parameters (warm start). Its
+/// E-step must give scikit-learn's score exactly, and the M-step, if it is scikit-learn's, is one more
+/// scikit-learn iteration: it may not lower the likelihood and moves the parameters only by one step
+/// (measured: weights 8.6e-4, means 0.013 sd, covariances 0.017 of √(Σ_aa Σ_bb), log-likelihood
+/// +0.0025). The bounds are about twice that; `reg_covar` 100× too large (1e-4 against variances from
+/// 6.5e-4) moves the covariances by 0.15 and lowers the likelihood, and is checked to fail them.
 #[test]
 #[ignore = "real data: needs ../shared/data"]
-fn gmm_k5_matches_reference_loglik() {
+fn one_em_iteration_from_the_scikit_learn_gmm_is_one_more_of_its_iterations() {
+    let (g, r) = reference_gmm();
+    let expect = r["mean_loglik_train"].as_f64().unwrap();
+    let poses = dataset().poses();
+    let step = |reg_covar: f64| {
+        let opts = GmmOptions {
+            reg_covar,
+            max_iter: 1,
+            ..Default::default()
+        };
+        acinonyx_prior::fit_gmm_from(&poses, &g, &opts).unwrap()
+    };
+    let within = |fit: &acinonyx_prior::GmmFit<POSE_DIM>| {
+        let d = parameter_differences(&g, &fit.mixture);
+        let gain = fit.mean_log_likelihood - expect;
+        println!(
+            "one EM iteration from scikit-learn's fit: log-lik gain {gain:.2e}, max |Δw| {:.2e}, max |Δμ|/σ {:.2e}, max |ΔΣ|/√(Σ_aa Σ_bb) {:.2e}",
+            d[0], d[1], d[2]
+        );
+        (0.0..0.005).contains(&gain) && d[0] < 2e-3 && d[1] < 0.03 && d[2] < 0.035
+    };
+    let fit = step(GmmOptions::default().reg_covar);
+    assert_eq!(fit.history.len(), 1);
+    assert!(
+        (fit.history[0] - expect).abs() < 1e-10,
+        "E-step log-lik {} vs scikit-learn's {expect}",
+        fit.history[0]
+    );
+    assert!(within(&fit), "one iteration moved the fit too far");
+    assert!(
+        !within(&step(100.0 * GmmOptions::default().reg_covar)),
+        "a 100× larger reg_covar passes the comparison"
+    );
+}
+
+/// The default fit (best of 4 k-means++ restarts) against scikit-learn's one k-means start: at least as
+/// likely (scikit-learn's stops early, see above: 4.754), EM never decreasing, the best restart kept.
+#[test]
+#[ignore = "real data: needs ../shared/data"]
+fn gmm_k5_fit_is_at_least_as_likely_as_scikit_learns() {
     let poses = dataset().poses();
     let fit = fit_gmm(&poses, &GmmOptions::default()).unwrap();
-    let single = fit_gmm(
-        &poses,
-        &GmmOptions {
-            restarts: 1,
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let expect = reference("reference_gmm_k5.json")["mean_loglik_train"]
+        .as_f64()
+        .unwrap();
     println!(
-        "K=5 train log-lik/frame: best of {} restarts {:.4} ({:?}); one restart {:.4}",
+        "K=5 train log-lik/frame: best of {} restarts {:.4} ({:?}); scikit-learn {expect:.4}",
         fit.restart_log_likelihoods.len(),
         fit.mean_log_likelihood,
         fit.restart_log_likelihoods,
-        single.mean_log_likelihood
     );
     assert!(fit.converged);
-    assert!((single.mean_log_likelihood - 4.7539).abs() < 0.5);
-    assert!((fit.mean_log_likelihood - 4.7539).abs() < 0.5);
+    assert!(fit.mean_log_likelihood >= expect);
+    assert_eq!(fit.restart_log_likelihoods.len(), 4);
+    assert_eq!(
+        fit.restart_log_likelihoods
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max),
+        fit.mean_log_likelihood
+    );
+    assert!((fit.mixture.mean_log_likelihood(&poses) - fit.mean_log_likelihood).abs() < 1e-12);
     for w in fit.history.windows(2) {
         assert!(w[1] >= w[0] - 1e-9, "EM decreased {} -> {}", w[0], w[1]);
     }
