@@ -52,6 +52,25 @@ fn reference_motion(name: &str) -> (MotionPrior, Value) {
     )
 }
 
+/// Largest differences of a fitted motion prior from a reference one: coefficients (absolute), intercept
+/// (absolute), σ (relative).
+fn motion_differences(fit: &MotionPrior, reference: &MotionPrior) -> [f64; 3] {
+    let max_abs = |a: &[f64], b: &[f64]| {
+        assert_eq!(a.len(), b.len());
+        a.iter()
+            .zip(b)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max)
+    };
+    [
+        max_abs(fit.coef(), reference.coef()),
+        max_abs(fit.intercept(), reference.intercept()),
+        (0..N_COORDS)
+            .map(|o| (fit.sigma()[o] / reference.sigma()[o] - 1.0).abs())
+            .fold(0.0, f64::max),
+    ]
+}
+
 #[test]
 #[ignore = "real data: needs ../shared/data"]
 fn dataset_has_the_documented_shape() {
@@ -231,18 +250,9 @@ fn lasso_w4_matches_reference() {
     let segs: Vec<&[State]> = d.segments.iter().map(|s| s.states.as_slice()).collect();
     let fit = fit_motion(&segs, &MotionOptions::default()).unwrap();
     let (reference, r) = reference_motion("reference_lr_lasso_w4.json");
-    let max_coef_diff = fit
-        .prior
-        .coef()
-        .iter()
-        .zip(reference.coef())
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f64::max);
-    let max_sigma_rel = (0..N_COORDS)
-        .map(|o| (fit.prior.sigma()[o] / reference.sigma()[o] - 1.0).abs())
-        .fold(0.0, f64::max);
+    let [dw, db, ds] = motion_differences(&fit.prior, &reference);
     println!(
-        "lasso w4: RMSE {:.6} (reference {:.6}), non-zeros {} (reference {}), {} sweeps, max |ΔW| {max_coef_diff:.2e}, max σ rel diff {max_sigma_rel:.2e}",
+        "lasso w4: RMSE {:.6} (reference {:.6}), non-zeros {} (reference {}), {} sweeps, max |ΔW| {dw:.2e}, max |Δb| {db:.2e}, max σ rel diff {ds:.2e}",
         fit.train_rmse,
         r["train_rmse"].as_f64().unwrap(),
         fit.prior.nonzeros(),
@@ -252,8 +262,11 @@ fn lasso_w4_matches_reference() {
     assert!(fit.converged);
     assert!((fit.train_rmse - 0.064147).abs() < 5e-4);
     assert_eq!(fit.prior.nonzeros(), 1008);
-    assert!(max_coef_diff < 1e-6, "{max_coef_diff}");
-    assert!(max_sigma_rel < 1e-6, "{max_sigma_rel}");
+    // The same coordinate descent as scikit-learn's to the same duality gap: measured 6e-11 on
+    // coefficients of up to 1.07, intercepts and σ.
+    assert!(dw < 1e-6, "coefficients: {dw}");
+    assert!(db < 1e-6, "intercepts: {db}");
+    assert!(ds < 1e-6, "σ: {ds}");
 }
 
 #[test]
@@ -266,10 +279,26 @@ fn ols_w4_matches_reference() {
         ..Default::default()
     };
     let fit = fit_motion(&segs, &opts).unwrap();
+    let (reference, r) = reference_motion("reference_lr_ols_w4.json");
+    let [dw, db, ds] = motion_differences(&fit.prior, &reference);
     println!(
-        "OLS w4: train RMSE {:.8} (reference 0.00397031)",
-        fit.train_rmse
+        "OLS w4: RMSE {:.12} (reference {:.12}), max |ΔW| {dw:.2e}, max |Δb| {db:.2e}, max σ rel diff {ds:.2e}",
+        fit.train_rmse,
+        r["train_rmse"].as_f64().unwrap()
     );
-    assert!((fit.train_rmse - 0.00397031).abs() < 1e-5);
+    // OLS minimises the RMSE: ours may not exceed scikit-learn's, and is measured 5e-9 (relative) below.
+    let rmse_ref = r["train_rmse"].as_f64().unwrap();
+    let rel = fit.train_rmse / rmse_ref - 1.0;
+    assert!(
+        (-1e-8..=1e-12).contains(&rel),
+        "RMSE {rel:e} relative to scikit-learn's"
+    );
     assert_eq!(fit.prior.nonzeros(), 28 * 112);
+    // Four consecutive states at 120 fps are nearly collinear, so the least-squares problem is
+    // ill-conditioned and two correct solvers (faer's pivoted QR here, LAPACK's gelsd in scikit-learn)
+    // agree only to about 4e-6 of the largest coefficient (11.6): measured 4.1e-5 on the coefficients,
+    // 1.2e-9 on the intercepts, 5.4e-8 relative on σ. The bounds are 2.5× that.
+    assert!(dw < 1e-4, "coefficients: {dw}");
+    assert!(db < 3e-9, "intercepts: {db}");
+    assert!(ds < 1.5e-7, "σ: {ds}");
 }
