@@ -1,4 +1,5 @@
-//! Real-data regression checks of the targets (run by `.ci/run` with `-- --ignored`).
+//! Real-data regression checks of the reconstructions against the data's references (run by `.ci/run`
+//! with `-- --ignored`).
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -69,28 +70,78 @@ fn lily_ten_frames_beats_acinoset_objective_and_reprojection() {
     std::fs::remove_dir_all(&out).ok();
 }
 
+/// Multi-view FTE (all six cameras, default options) on each dev trial against the trial's multi-view
+/// ground truth (the paper's own multi-view FTE). The bounds are regression bounds: the MPE and MPJPE
+/// (mm) this version measures, plus about 5 %, rounded up to 0.5 mm. The results are bit-identical run
+/// to run and across thread counts, so only a change of the code or its defaults can cross a bound; one
+/// that makes any trial 5 % worse has to be explained (and the table updated) —
+///
+/// | trial | MPE | MPJPE |
+/// |---|---:|---:|
+/// | 2017_08_29_top_jules_run1_1 (steady run) | 27.0 | 24.6 |
+/// | 2017_09_02_top_phantom_run1_2 (manoeuvre) | 17.5 | 15.5 |
+/// | 2019_03_07_phantom_run (steady run) | 23.2 | 21.3 |
+/// | 2019_03_09_jules_flick1 (manoeuvre) | 47.1 | 48.6 |
+/// | mean | 28.7 | 27.5 |
+///
+/// The flick (a sharp turn, with 88 missing points) is the hard one; only phantom run1_2 is within 20 mm.
 #[test]
 #[ignore = "real data: needs ../shared/data"]
-fn multiview_testset_trial_is_within_20_mm() {
-    let out = std::env::temp_dir().join(format!("acinonyx-real-mv-{}", std::process::id()));
-    let trial = data().join("testset/2017_09_02_top_phantom_run1_2");
-    run(&[
-        "reconstruct",
-        trial.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--no-plots",
-    ]);
-    let m = evaluate(&trial, &out);
-    let (mpe, mpjpe) = (
-        m["mpe_mm"].as_f64().unwrap(),
-        m["mpjpe_mm"].as_f64().unwrap(),
+fn multiview_fte_on_every_dev_trial_is_within_its_regression_bound() {
+    // (trial, MPE bound, MPJPE bound), mm
+    let bounds = [
+        ("2017_08_29_top_jules_run1_1", 28.5, 26.0),
+        ("2017_09_02_top_phantom_run1_2", 18.5, 16.5),
+        ("2019_03_07_phantom_run", 24.5, 22.5),
+        ("2019_03_09_jules_flick1", 49.5, 51.0),
+    ];
+    let trials = acinonyx_eval::testset_trials(&data().join("testset")).unwrap();
+    let names: Vec<String> = trials
+        .iter()
+        .map(|t| t.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(
+        names,
+        bounds.map(|b| b.0.to_string()),
+        "the four dev trials"
     );
-    assert!(
-        mpjpe <= 20.0 && mpe <= 25.0,
-        "MPE {mpe} mm, MPJPE {mpjpe} mm"
-    );
-    std::fs::remove_dir_all(&out).ok();
+    let mut failures = Vec::new();
+    let mut mean = [0.0; 2];
+    for (trial, (name, mpe_max, mpjpe_max)) in trials.iter().zip(bounds) {
+        let out =
+            std::env::temp_dir().join(format!("acinonyx-real-mv-{name}-{}", std::process::id()));
+        run(&[
+            "reconstruct",
+            trial.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--no-plots",
+        ]);
+        let m = evaluate(trial, &out);
+        std::fs::remove_dir_all(&out).ok();
+        let (mpe, mpjpe) = (
+            m["mpe_mm"].as_f64().unwrap(),
+            m["mpjpe_mm"].as_f64().unwrap(),
+        );
+        eprintln!(
+            "{name}: MPE {mpe:.1} mm (bound {mpe_max}), MPJPE {mpjpe:.1} mm (bound {mpjpe_max})"
+        );
+        if !(mpe <= mpe_max && mpjpe <= mpjpe_max) {
+            failures.push(format!(
+                "{name}: MPE {mpe:.1} mm (bound {mpe_max}), MPJPE {mpjpe:.1} mm (bound {mpjpe_max})"
+            ));
+        }
+        mean[0] += mpe / 4.0;
+        mean[1] += mpjpe / 4.0;
+    }
+    eprintln!("mean: MPE {:.1} mm, MPJPE {:.1} mm", mean[0], mean[1]);
+    if !(mean[0] <= 30.0 && mean[1] <= 29.0) {
+        failures.push(format!(
+            "mean: MPE {:.1} mm (bound 30), MPJPE {:.1} mm (bound 29)",
+            mean[0], mean[1]
+        ));
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
 /// Mean (MPE, MPJPE, CVE) of a paper method over the dev trials, from paper_metrics_dev_trials.csv.
