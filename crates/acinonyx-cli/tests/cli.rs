@@ -1,6 +1,9 @@
 //! The `acinonyx` binary end to end: bad input gives a clear error (naming what is wrong) and a non-zero
 //! exit code, never a panic; `demo` runs and prints its error table; `reconstruct` on the demo's trial
-//! folder writes its three result files without any NaN text; the help documents `--cameras`.
+//! folder writes its three result files without any NaN text, the same bits whatever the number of
+//! threads; the help documents `--cameras`.
+
+mod common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -266,6 +269,21 @@ fn reconstruct_demo_trial_writes_finite_results() {
         "{}",
         summary["reprojection_px"]
     );
+}
+
+#[test]
+fn reconstruct_is_bit_identical_across_thread_counts() {
+    // The demo trial, multi-view and monocular (no prior: the demo's skeleton has none), with 1, 2, 3
+    // and 4 rayon threads.
+    let trial = PathBuf::from(trial_dir());
+    let out = scratch("threads").join("out");
+    let mut diffs = common::differences_across_thread_counts(&trial, &out, &[]);
+    diffs.extend(common::differences_across_thread_counts(
+        &trial,
+        &out,
+        &["--cameras", "cam2"],
+    ));
+    assert!(diffs.is_empty(), "{}", diffs.join("\n"));
 }
 
 #[test]

@@ -1,6 +1,8 @@
 //! Real-data regression checks of the reconstructions against the data's references (run by `.ci/run`
 //! with `-- --ignored`).
 
+mod common;
+
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -142,6 +144,35 @@ fn multiview_fte_on_every_dev_trial_is_within_its_regression_bound() {
         ));
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// Multi-view FTE and monocular FTE with a trained prior on a dev trial give the same bits with 1, 2, 3
+/// and 4 rayon threads.
+#[test]
+#[ignore = "real data: needs ../shared/data"]
+fn reconstructions_are_bit_identical_across_thread_counts() {
+    let tmp = std::env::temp_dir().join(format!("acinonyx-real-threads-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp).unwrap();
+    let prior = tmp.join("prior.json");
+    let dataset = data().join("priors/dataset_full_pose.csv");
+    run(&[
+        "prior",
+        "train",
+        "--data",
+        dataset.to_str().unwrap(),
+        "--out",
+        prior.to_str().unwrap(),
+    ]);
+    let trial = data().join("testset/2019_03_07_phantom_run");
+    let out = tmp.join("out");
+    let mut diffs = common::differences_across_thread_counts(&trial, &out, &[]);
+    diffs.extend(common::differences_across_thread_counts(
+        &trial,
+        &out,
+        &["--cameras", "cam2", "--prior", prior.to_str().unwrap()],
+    ));
+    std::fs::remove_dir_all(&tmp).ok();
+    assert!(diffs.is_empty(), "{}", diffs.join("\n"));
 }
 
 /// Mean (MPE, MPJPE, CVE) of a paper method over the dev trials, from paper_metrics_dev_trials.csv.

@@ -462,4 +462,53 @@ mod tests {
         };
         assert_eq!(run(), run());
     }
+
+    #[test]
+    fn results_are_bit_identical_across_thread_counts() {
+        // Sequential (set_threads(1)) against parallel evaluation on rayon pools of 1, 2, 3 and 8
+        // threads: parameters, costs per term and iteration counts must agree to the bit.
+        let run = |threads: usize, pool: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(pool)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let mut p = Problem::new();
+                p.set_threads(threads);
+                let blocks: Vec<usize> = (0..300)
+                    .map(|i| {
+                        p.add_parameter_block(&[(i as f64 * 0.37).sin(), 1.0 + 1e-3 * i as f64])
+                    })
+                    .collect();
+                for w in blocks.windows(2) {
+                    p.add_residual_block(
+                        "rosen",
+                        Box::new(Rosen),
+                        Some(Arc::new(CauchyLoss { scale: 2.0 })),
+                        &[w[0], w[1]],
+                    );
+                }
+                for w in blocks.windows(3).step_by(7) {
+                    p.add_residual_block("skip", Box::new(Rosen), None, &[w[2], w[0]]);
+                }
+                let s = p.solve(&SolverOptions::default());
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<u64>>();
+                let terms: Vec<f64> = s.term_costs.iter().map(|t| t.1).collect();
+                (
+                    bits(p.parameters()),
+                    s.final_cost.to_bits(),
+                    bits(&terms),
+                    s.iterations,
+                )
+            })
+        };
+        let sequential = run(1, 1);
+        assert!(sequential.3 > 3, "{} iterations", sequential.3);
+        for pool in [1, 2, 3, 8] {
+            assert!(
+                run(pool.max(2), pool) == sequential,
+                "{pool} threads differ from a sequential solve"
+            );
+        }
+    }
 }
