@@ -408,17 +408,38 @@ mod tests {
 
     #[test]
     fn anti_windup_skips_integration_after_saturation() {
-        let mut c = FsfController::new(FsfGains::PAPER, 1.5, 0.02);
-        let o = c.step(1.0, -1.0, 0.0); // huge error, first step integrates
-        assert!(o.saturated || o.current.abs() <= 1.5);
-        c.integral = 10.0;
-        let o = c.step(1.0, 0.0, 0.0);
-        assert!(o.saturated && o.current == 1.5);
+        let g = FsfGains::PAPER;
+        let mut c = FsfController::new(g, 1.5, 0.02);
+        // A small error: the step integrates and the output is the unlimited law.
+        let o = c.step(0.01, 0.0, 0.0);
+        assert_eq!(c.integral, 0.01 * 0.02);
+        assert_eq!(o.current, g.k_int * 0.01 * 0.02);
+        assert!(!o.saturated && !c.prev_saturated);
+        // A huge error: this step still integrates (the previous one did not saturate), and its
+        // raw command k_Int·∫e − k_Pos·θ = 14.63·0.0402 + 6.09 ≈ 6.68 A is limited to 1.5 A.
+        let o = c.step(1.0, -1.0, 0.0);
+        assert_eq!(c.integral, 0.01 * 0.02 + 2.0 * 0.02);
+        assert_eq!(
+            (o.current, o.saturated, c.prev_saturated),
+            (1.5, true, true)
+        );
+        // After the saturated step the integral stays, and the output stays limited.
         let before = c.integral;
-        c.step(1.0, 0.0, 0.0);
+        let o = c.step(1.0, -1.0, 0.0);
         assert_eq!(
             c.integral, before,
             "integral must not grow after a saturated step"
         );
+        assert_eq!((o.current, o.saturated), (1.5, true));
+        // Negative saturation is limited to −1.5 A.
+        let o = c.step(-1.0, 1.0, 0.0);
+        assert_eq!((o.current, o.saturated), (-1.5, true));
+        assert_eq!(c.integral, before);
+        // Back inside the limit: the step after the last saturated one still skips, the next integrates.
+        let o = c.step(0.0, 0.0, 0.0);
+        assert!(!o.saturated);
+        assert_eq!(c.integral, before);
+        c.step(0.5, 0.0, 0.0);
+        assert_eq!(c.integral, before + 0.5 * 0.02);
     }
 }
