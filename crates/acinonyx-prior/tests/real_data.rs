@@ -237,9 +237,12 @@ fn reference_lr_fits_are_reproduced_by_our_windows() {
         let (prior, r) = reference_motion(name);
         let (e, n) = rmse(&prior, &segs, 0);
         let expect = r["train_rmse"].as_f64().unwrap();
-        println!("{name}: RMSE with our windows {e:.8} (reference {expect:.8}), {n} samples");
+        let rel = e / expect - 1.0;
+        println!("{name}: RMSE with our windows {e:.8} (reference {expect:.8}, relative difference {rel:.1e}), {n} samples");
         assert_eq!(n, 1479);
-        assert!((e - expect).abs() < 1e-6 * expect.max(1.0));
+        // Measured: 2.6e-12 (Lasso), -5.0e-9 (OLS). The OLS fit is ill-conditioned (see below), so its
+        // predictions are sensitive to the last digits of the data (the CSV holds 10 significant digits).
+        assert!(rel.abs() < 1e-8, "{rel:e}");
     }
 }
 
@@ -260,7 +263,12 @@ fn lasso_w4_matches_reference() {
         fit.n_iter
     );
     assert!(fit.converged);
-    assert!((fit.train_rmse - 0.064147).abs() < 5e-4);
+    let rmse_ref = r["train_rmse"].as_f64().unwrap();
+    assert!(
+        (fit.train_rmse / rmse_ref - 1.0).abs() < 1e-9,
+        "RMSE {}",
+        fit.train_rmse
+    );
     assert_eq!(fit.prior.nonzeros(), 1008);
     // The same coordinate descent as scikit-learn's to the same duality gap: measured 6e-11 on
     // coefficients of up to 1.07, intercepts and σ.
@@ -286,18 +294,21 @@ fn ols_w4_matches_reference() {
         fit.train_rmse,
         r["train_rmse"].as_f64().unwrap()
     );
-    // OLS minimises the RMSE: ours may not exceed scikit-learn's, and is measured 5e-9 (relative) below.
-    let rmse_ref = r["train_rmse"].as_f64().unwrap();
+    // OLS minimises the RMSE: ours may not exceed that of scikit-learn's coefficients on the same
+    // windows (measured: 4e-14 below, relative).
+    let (rmse_ref, n) = rmse(&reference, &segs, 0);
     let rel = fit.train_rmse / rmse_ref - 1.0;
+    println!("OLS w4: RMSE relative to scikit-learn's coefficients on these windows {rel:.1e} ({n} windows)");
     assert!(
-        (-1e-8..=1e-12).contains(&rel),
+        rel <= 1e-12 && rel > -1e-9,
         "RMSE {rel:e} relative to scikit-learn's"
     );
     assert_eq!(fit.prior.nonzeros(), 28 * 112);
-    // Four consecutive states at 120 fps are nearly collinear, so the least-squares problem is
-    // ill-conditioned and two correct solvers (faer's pivoted QR here, LAPACK's gelsd in scikit-learn)
-    // agree only to about 4e-6 of the largest coefficient (11.6): measured 4.1e-5 on the coefficients,
-    // 1.2e-9 on the intercepts, 5.4e-8 relative on σ. The bounds are 2.5× that.
+    // Four consecutive states of a smooth motion are nearly collinear, so the least-squares problem is
+    // ill-conditioned: the coefficients follow the last digits of the arithmetic and of the data (the
+    // reference's own train_rmse is 5e-9 above what its coefficients give on these windows). Measured:
+    // 4.1e-5 on coefficients of up to 11.6, 1.2e-9 on the intercepts, 5.4e-8 relative on σ. The bounds
+    // are 2.5× that.
     assert!(dw < 1e-4, "coefficients: {dw}");
     assert!(db < 3e-9, "intercepts: {db}");
     assert!(ds < 1.5e-7, "σ: {ds}");
