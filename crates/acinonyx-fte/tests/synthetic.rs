@@ -130,7 +130,8 @@ fn monocular_fte_is_bounded() {
         sol.summary.iterations
     );
     // Bounds: 2× the values measured when this test was written (MPE 99.8 mm, MPJPE 19.8 mm;
-    // 127.5 and 23.5 after a later initialisation change). One camera
+    // 127.5 and 23.5 after a later initialisation change; 158.1 and 27.0 in this version, 1.3× and
+    // 1.5× below the bounds). One camera
     // cannot see depth well: the error is mostly a translation along the viewing ray, so MPE ≫ MPJPE.
     assert!(mpe < 200.0, "MPE {mpe} mm");
     assert!(mpjpe < 40.0, "MPJPE {mpjpe} mm");
