@@ -381,14 +381,15 @@ pub struct TrackSweepArgs {
     /// Seeds per cell (1..=N), averaged.
     #[arg(long, default_value_t = 10)]
     pub seeds: u64,
-    /// Scenarios (comma-separated); default: all.
+    /// Scenarios, comma-separated without spaces (names as for `track-sim --scenario`); default: all.
     #[arg(long, value_delimiter = ',')]
     pub scenarios: Vec<String>,
-    /// Latencies (ms, comma-separated).
-    #[arg(long, value_delimiter = ',', default_values_t = [0.0, 50.0, 100.0, 150.0])]
+    /// Mean detector latencies (ms), comma-separated without spaces.
+    #[arg(long, value_delimiter = ',', default_value = "0,50,100,150")]
     pub latencies_ms: Vec<f64>,
-    /// Miss rates (comma-separated).
-    #[arg(long, value_delimiter = ',', default_values_t = [0.0, 0.3, 0.5])]
+    /// Miss rates (probability that the detector misses a visible subject), comma-separated without
+    /// spaces.
+    #[arg(long, value_delimiter = ',', default_value = "0,0.3,0.5")]
     pub miss_rates: Vec<f64>,
     /// Model options.
     #[command(flatten)]

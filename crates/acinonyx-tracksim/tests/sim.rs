@@ -5,7 +5,7 @@ use acinonyx_tracksim::logs::{self, SyncOptions};
 use acinonyx_tracksim::metrics::summarise;
 use acinonyx_tracksim::sim::simulate;
 use acinonyx_tracksim::*;
-use clap::Parser;
+use clap::{CommandFactory, Parser};
 
 #[derive(Parser)]
 struct SimCli {
@@ -21,6 +21,68 @@ struct SweepCli {
 
 fn model() -> ModelArgs {
     SimCli::parse_from(["x", "--out", "unused"]).args.model
+}
+
+/// Every default that `--help` shows, typed back as shown (split at spaces, as a shell would), parses
+/// to the default itself.
+fn help_defaults_parse_back<P: Parser + CommandFactory>(debug: impl Fn(&P) -> String) {
+    let mut cmd = P::command();
+    let help = cmd.render_long_help().to_string();
+    let base = debug(&P::try_parse_from(["x", "--out", "o"]).unwrap());
+    // Blocks of the help, one per option: from a line starting with `--name` (or `-x, --name`) to the next.
+    let mut blocks: Vec<(String, String)> = Vec::new();
+    for line in help.lines() {
+        let t = line.trim_start();
+        let t = t.split_once(", ").map_or(t, |(short, rest)| {
+            if short.starts_with('-') && !short.starts_with("--") {
+                rest
+            } else {
+                t
+            }
+        });
+        if let Some(rest) = t.strip_prefix("--") {
+            let name = rest.split([' ', '=']).next().unwrap().to_string();
+            blocks.push((name, String::new()));
+        } else if let Some(b) = blocks.last_mut() {
+            b.1 += line;
+            b.1.push('\n');
+        }
+    }
+    let mut checked = 0;
+    for (name, text) in &blocks {
+        let Some(shown) = text
+            .split_once("[default: ")
+            .map(|(_, r)| r.split_once(']').unwrap().0)
+        else {
+            continue;
+        };
+        let mut argv = vec![
+            "x".to_string(),
+            "--out".into(),
+            "o".into(),
+            format!("--{name}"),
+        ];
+        argv.extend(shown.split_whitespace().map(String::from));
+        let parsed = P::try_parse_from(&argv).unwrap_or_else(|e| {
+            panic!("--{name} {shown} (the default --help shows) does not parse: {e}")
+        });
+        assert_eq!(
+            debug(&parsed),
+            base,
+            "--{name} {shown} (the default --help shows) parses to something else"
+        );
+        checked += 1;
+    }
+    assert!(checked >= 10, "only {checked} defaults found in:\n{help}");
+}
+
+#[test]
+fn help_defaults_of_track_sim_and_track_sweep_can_be_typed_back() {
+    help_defaults_parse_back::<SimCli>(|c| format!("{:?}", c.args));
+    help_defaults_parse_back::<SweepCli>(|c| format!("{:?}", c.args));
+    let d = SweepCli::parse_from(["x", "--out", "o"]).args;
+    assert_eq!(d.latencies_ms, [0.0, 50.0, 100.0, 150.0]);
+    assert_eq!(d.miss_rates, [0.0, 0.3, 0.5]);
 }
 
 #[test]
