@@ -110,7 +110,8 @@ pub struct ModelArgs {
     /// Current-loop time constant (ms); 0 = ideal current drive.
     #[arg(long, default_value_t = 0.0)]
     pub current_tau_ms: f64,
-    /// Dropout pseudo-observation reading for `paper` and `firmware-as-built`.
+    /// Dropout pseudo-observation reading for `paper` and `firmware-as-built` (`best` and the oracles use
+    /// none); outputs report the reading in effect as `pseudo_observation` (firmware, paper or none).
     #[arg(long, value_enum, default_value_t = PseudoArg::Firmware)]
     pub pseudo: PseudoArg,
     /// Camera optics.
@@ -334,8 +335,8 @@ pub fn write_outputs(dir: &Path, cfg: &SimConfig, out: &SimOutput, s: &Summary) 
     Ok(())
 }
 
-/// Run `track-sim`: simulate, write outputs, print a one-line summary (always including the plant gain).
-pub fn run(args: &TrackSimArgs) -> Result<()> {
+/// The configuration, simulation and summary of one `track-sim` run.
+fn simulate_args(args: &TrackSimArgs) -> Result<(SimConfig, SimOutput, Summary)> {
     let mut cfg = build_config(
         &args.scenario,
         args.controller.into(),
@@ -348,11 +349,15 @@ pub fn run(args: &TrackSimArgs) -> Result<()> {
     cfg.oracle = args.oracle.map(Into::into);
     let out = simulate(&cfg);
     let s = summarise(&cfg, &out);
-    write_outputs(&args.out, &cfg, &out, &s)?;
-    println!(
-        "track-sim {} controller={} pseudo={} plant_gain b={} rad/s^2/A latency={} ms miss={} seed={}: \
-         frames in view rotating {} / static {} (ideal {}), central-20% {:.3}, RMS centring {:.1} px, \
-         saturation {:.3}{} -> {}",
+    Ok((cfg, out, s))
+}
+
+/// The line `track-sim` prints: the run's options (always the plant gain) and its main numbers.
+fn summary_line(s: &Summary, out: &Path) -> String {
+    format!(
+        "track-sim {} controller={} pseudo_observation={} plant_gain b={} rad/s^2/A latency={} ms miss={} \
+         seed={}: frames in view rotating {} / static {} (ideal {}), central-20% {:.3}, RMS centring \
+         {:.1} px, saturation {:.3}{} -> {}",
         s.scenario,
         s.controller,
         s.pseudo_observation,
@@ -367,8 +372,15 @@ pub fn run(args: &TrackSimArgs) -> Result<()> {
         s.rms_centring_px,
         s.saturation_fraction,
         if s.endstop_hit { ", END STOP HIT" } else { "" },
-        args.out.display()
-    );
+        out.display()
+    )
+}
+
+/// Run `track-sim`: simulate, write outputs, print a one-line summary (always including the plant gain).
+pub fn run(args: &TrackSimArgs) -> Result<()> {
+    let (cfg, out, s) = simulate_args(args)?;
+    write_outputs(&args.out, &cfg, &out, &s)?;
+    println!("{}", summary_line(&s, &args.out));
     Ok(())
 }
 
@@ -565,11 +577,14 @@ pub fn run_sweep(args: &TrackSweepArgs) -> Result<()> {
     w.flush()
         .with_context(|| format!("writing {}", p.display()))?;
     let md = format!(
-        "Plant gain b = {} rad s⁻² A⁻¹, optics {:?}, pseudo-observation {:?}, fps {}, jitter {} ms, \
-         false positives {}/image, {} seeds per cell.\n\n{}",
+        "Plant gain b = {} rad s⁻² A⁻¹, optics {}, pseudo_observation {} (paper and firmware-as-built; \
+         best and the oracles: none), fps {}, jitter {} ms, false positives {}/image, {} seeds per \
+         cell.\n\n{}",
         args.model.plant_gain,
-        args.model.optics,
-        args.model.pseudo,
+        clap::ValueEnum::to_possible_value(&args.model.optics)
+            .expect("every optics value has a name")
+            .get_name(),
+        PseudoObs::from(args.model.pseudo).name(),
         args.model.fps,
         args.model.jitter_ms,
         args.model.false_positive_rate,
@@ -587,4 +602,98 @@ pub fn run_sweep(args: &TrackSweepArgs) -> Result<()> {
         args.out.display()
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct SimCli {
+        #[command(flatten)]
+        args: TrackSimArgs,
+    }
+
+    /// Every value reported under a key containing "pseudo" in a JSON tree.
+    fn pseudo_values(v: &serde_json::Value, out: &mut Vec<String>) {
+        if let Some(m) = v.as_object() {
+            for (k, x) in m {
+                if k.contains("pseudo") {
+                    out.push(x.to_string());
+                }
+                pseudo_values(x, out);
+            }
+        }
+    }
+
+    #[test]
+    fn the_pseudo_observation_has_one_name_in_every_output() {
+        // (extra options, the name every output must give)
+        let cases: [(&[&str], &str); 4] = [
+            (&["--controller", "paper"], "firmware"),
+            (
+                &["--controller", "firmware-as-built", "--pseudo", "paper"],
+                "paper",
+            ),
+            (&["--controller", "best", "--pseudo", "paper"], "none"),
+            (&["--controller", "paper", "--oracle", "entry"], "none"),
+        ];
+        let dir = tempfile::tempdir().unwrap();
+        for (extra, name) in cases {
+            let out = dir.path().join(name);
+            let mut argv = vec!["x", "--duration", "0.5", "--out", out.to_str().unwrap()];
+            argv.extend_from_slice(extra);
+            let args = SimCli::parse_from(&argv).args;
+            let (cfg, sim, s) = simulate_args(&args).unwrap();
+            write_outputs(&out, &cfg, &sim, &s).unwrap();
+            let line = summary_line(&s, &out);
+            assert!(
+                line.contains(&format!(" pseudo_observation={name} ")),
+                "{extra:?}: {line}"
+            );
+            let json: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                    .unwrap();
+            let mut found = Vec::new();
+            pseudo_values(&json, &mut found);
+            assert!(
+                !found.is_empty() && found.iter().all(|v| *v == format!("\"{name}\"")),
+                "{extra:?}: summary.json reports {found:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn sweep_md_names_the_pseudo_observation_as_the_option_does() {
+        let dir = tempfile::tempdir().unwrap();
+        #[derive(Parser)]
+        struct SweepCli {
+            #[command(flatten)]
+            args: TrackSweepArgs,
+        }
+        let args = SweepCli::parse_from([
+            "x",
+            "--out",
+            dir.path().to_str().unwrap(),
+            "--seeds",
+            "1",
+            "--scenarios",
+            "human-5ms-6m",
+            "--latencies-ms",
+            "0",
+            "--miss-rates",
+            "0",
+            "--pseudo",
+            "paper",
+            "--duration",
+            "0.5",
+        ])
+        .args;
+        run_sweep(&args).unwrap();
+        let md = std::fs::read_to_string(dir.path().join("sweep.md")).unwrap();
+        let head = md.lines().next().unwrap();
+        assert!(head.contains("pseudo_observation paper "), "{head}");
+        assert!(head.contains("optics webcam,"), "{head}");
+    }
 }

@@ -15,7 +15,7 @@ pub struct Summary {
     pub scenario_description: String,
     /// Controller mode name.
     pub controller: String,
-    /// Pseudo-observation reading in effect (`firmware`, `paper`; `none` for `best`).
+    /// Pseudo-observation reading in effect (`firmware`, `paper`; `none` for `best` and the oracles).
     pub pseudo_observation: String,
     /// Plant gain b (rad s⁻² A⁻¹) of the simulated motor.
     pub plant_gain: f64,
@@ -110,10 +110,7 @@ pub fn summarise(cfg: &SimConfig, out: &SimOutput) -> Summary {
         scenario: cfg.scenario.name.clone(),
         scenario_description: cfg.scenario.description.clone(),
         controller: cfg.oracle.map_or(cfg.mode.name(), |o| o.name()).into(),
-        pseudo_observation: match cfg.mode {
-            acinonyx_track::ControllerMode::Best => "none".into(),
-            _ => cfg.pseudo.name().into(),
-        },
+        pseudo_observation: cfg.pseudo_observation().into(),
         plant_gain: cfg.motor.plant_gain,
         friction_viscous: cfg.motor.viscous,
         friction_coulomb: cfg.motor.coulomb,

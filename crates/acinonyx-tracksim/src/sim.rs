@@ -33,8 +33,9 @@ pub struct SimConfig {
     /// Controller mode.
     #[serde(serialize_with = "ser_mode")]
     pub mode: ControllerMode,
-    /// Dropout pseudo-observation reading for `paper` / `firmware-as-built`.
-    #[serde(serialize_with = "ser_pseudo")]
+    /// Dropout pseudo-observation reading for `paper` / `firmware-as-built` (`best` and the oracles use
+    /// none). Not serialised here: outputs report the reading in effect, [`SimConfig::pseudo_observation`].
+    #[serde(skip)]
     pub pseudo: PseudoObs,
     /// Detector model (the detector camera is the recording camera above the axis).
     pub detector: DetectorModel,
@@ -58,6 +59,19 @@ pub struct SimConfig {
     /// Replace the tracker by a zero-latency oracle (an upper bound, not a rig controller).
     #[serde(serialize_with = "ser_oracle")]
     pub oracle: Option<Oracle>,
+}
+
+impl SimConfig {
+    /// The dropout pseudo-observation reading in effect, as every output names it: `firmware` or
+    /// `paper` (the `--pseudo` values) for the `paper` and `firmware-as-built` controllers, `none` for
+    /// `best` and the oracles, which use none.
+    pub fn pseudo_observation(&self) -> &'static str {
+        if self.oracle.is_some() || self.mode == ControllerMode::Best {
+            "none"
+        } else {
+            self.pseudo.name()
+        }
+    }
 }
 
 /// A controller that knows the true subject azimuth, rate and acceleration with zero latency, runs at the
@@ -99,9 +113,6 @@ pub const ORACLE_PTOS: PtosParams = PtosParams {
 };
 
 fn ser_mode<S: serde::Serializer>(m: &ControllerMode, s: S) -> Result<S::Ok, S::Error> {
-    s.serialize_str(m.name())
-}
-fn ser_pseudo<S: serde::Serializer>(m: &PseudoObs, s: S) -> Result<S::Ok, S::Error> {
     s.serialize_str(m.name())
 }
 
