@@ -162,11 +162,35 @@ pub struct TrackSimArgs {
     /// RNG seed.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Output directory (created).
-    #[arg(long)]
+    /// Output directory (created): summary.json, trace.csv, frames.csv, histogram.png, traces.png.
+    ///
+    /// summary.json: the run's options (scenario, controller, pseudo_observation, plant_gain, latency_ms,
+    /// miss_rate, seed, …) and results — frames_in_view_rotating / _static / _ideal and their view_ratio,
+    /// histogram_rotating / _static (the subject's horizontal image position in 10 bins), central20_fraction
+    /// (share of in-view frames in the central 20 % of the width), rms_centring_px, saturation_fraction,
+    /// endstop_hit, max_abs_theta_deg — and under "config" the whole simulation set-up.
+    ///
+    /// trace.csv, one row per 50 Hz control step: t (s); theta, theta_enc (true and encoder motor angle,
+    /// rad); theta_dot_meas (speed sense, rad/s); phi (true subject azimuth, rad); theta_hat, phi_hat,
+    /// phi_dot_hat (the filter's estimates); reference (rad); current (A, after the limit); saturated;
+    /// update (not_started, detection, pseudo_centre, encoder_only, pseudo_home or frozen); selected_pix
+    /// (the box used) and true_pix (the subject), both as 640 − c_x in px, empty when absent.
+    ///
+    /// frames.csv, one row per recording frame (--fps): t (s), theta, phi (rad), x_rotating, x_static
+    /// (the subject's c_x in each camera, px; empty when out of view).
+    ///
+    /// histogram.png: the two histograms; traces.png: θ, φ, φ̂ and the reference (degrees) and the
+    /// current against time.
+    #[arg(long, verbatim_doc_comment)]
     pub out: PathBuf,
-    /// Also write rig-format logs (encoder, KF, detector, frame stamps) to OUT/logs/.
-    #[arg(long)]
+    /// Also write rig-format logs to OUT/logs/ (the rig's Jetson formats, simulated clock).
+    ///
+    /// 1_encoder_vals-sim.txt: "ticks, sec.nsec" at 200 Hz (published ticks: −1 × the firmware's count);
+    /// kf_vals-sim.txt: "[x0, …, x5], sec.nsec" per control step, the EKF state (θ̈, φ̈, θ̇, φ̇, θ, φ);
+    /// yolo_cmds-sim.txt: "640 − c_x, sec.nsec" for the box nearest the centre of each message that reaches
+    /// the controller; 1_timestamps-sim.txt: "count-<sec><nsec>" per recording frame, nanoseconds not
+    /// zero-padded, as the rig writes them.
+    #[arg(long, verbatim_doc_comment)]
     pub write_logs: bool,
     /// Replace the controller by a zero-latency oracle that knows the true subject path (upper bound):
     /// `entry` starts when the subject enters the image, `start` at t = 0.
