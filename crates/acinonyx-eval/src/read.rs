@@ -287,7 +287,20 @@ pub fn read_paper_json(path: &Path, opts: &ReadOptions) -> Result<Trajectory> {
         )
     } else if let Some(x) = &j.x {
         let x = coords("x", x, skeleton.n_coords())?;
-        let com = x.iter().map(|r| com_reduced(&skeleton, r)).collect();
+        // The paper's `x` holds its own reduced coordinates (Euler differences for the legs); the
+        // cheetah-24 skeleton's leg coordinates are hinge angles.
+        let paper_cheetah = skeleton.n_coords() == 28 && skeleton.name() == "cheetah-24";
+        let com = x
+            .iter()
+            .map(|r| {
+                if paper_cheetah && r.iter().all(|v| v.is_finite()) {
+                    let xr: [f64; 28] = std::array::from_fn(|i| r[i]);
+                    com_reduced(&skeleton, &acinonyx_model::builtin::cheetah24_from_paper_coords(&xr))
+                } else {
+                    com_reduced(&skeleton, r)
+                }
+            })
+            .collect();
         (
             Some(com),
             format!("from `x` (28 reduced coordinates) with {with}"),

@@ -611,7 +611,6 @@ pub fn cheetah24(animal: &str) -> Skeleton {
     Skeleton::from_spec(spec, "built-in cheetah-24").expect("built-in skeleton is valid")
 }
 
-/// Names accepted by [`builtin`].
 /// cheetah-24's coordinates of a pose given in the monocular paper's 28 reduced coordinates (its
 /// `dataset_full_pose.csv`, the `x` of its result files): base, spine, neck and tail are the same; each
 /// leg's Euler differences are read as the paper's revolute constraint reads them (φ, ψ solved, of the two
@@ -642,6 +641,7 @@ pub fn cheetah24_from_paper_coords(x: &[f64; 28]) -> [f64; 28] {
     out
 }
 
+/// Names accepted by [`builtin`].
 pub const BUILTIN_NAMES: [&str; 2] = ["acinoset", "cheetah-24"];
 
 /// A built-in skeleton by name; `animal` selects the cheetah-24 link parameters.
