@@ -153,6 +153,8 @@ pub fn acinoset() -> Skeleton {
         coordinates,
         links,
         markers,
+        motors: vec![],
+        feet: vec![],
     };
     Skeleton::from_spec(spec, "built-in acinoset").expect("built-in skeleton is valid")
 }
@@ -597,6 +599,44 @@ pub fn cheetah24(animal: &str) -> Skeleton {
         m(23, "l_back_paw", "HBL", [0.0, 0.0, -lh_b]),
     ];
     links.shrink_to_fit();
+    // The paper's 22 torque DOF (motors_22 of cheetah_model.json): the first link's axes, +τ on it, −τ on
+    // the second.
+    let motor = |name: &str, parent: &str, child: &str, axes: &str| MotorSpec {
+        name: name.into(),
+        parent: parent.into(),
+        child: child.into(),
+        axes: axes.into(),
+    };
+    let motors = vec![
+        motor("neck_bodyF_torque", "neck", "bodyF", "xyz"),
+        motor("bodyF_base_torque", "bodyF", "base", "xyz"),
+        motor("base_tail0_torque", "base", "tail0", "yz"),
+        motor("tail0_tail1_torque", "tail0", "tail1", "yz"),
+        motor("front-left-hip-pitch", "bodyF", "UFL", "y"),
+        motor("front-right-hip-pitch", "bodyF", "UFR", "y"),
+        motor("back-left-hip-pitch", "base", "UBL", "y"),
+        motor("back-right-hip-pitch", "base", "UBR", "y"),
+        motor("UFL_LFL_torque", "UFL", "LFL", "y"),
+        motor("UFR_LFR_torque", "UFR", "LFR", "y"),
+        motor("UBL_LBL_torque", "UBL", "LBL", "y"),
+        motor("UBR_LBR_torque", "UBR", "LBR", "y"),
+        motor("LFL_HFL_torque", "LFL", "HFL", "y"),
+        motor("LFR_HFR_torque", "LFR", "HFR", "y"),
+        motor("LBL_HBL_torque", "LBL", "HBL", "y"),
+        motor("LBR_HBR_torque", "LBR", "HBR", "y"),
+    ];
+    // Contact points: the hock bottoms.
+    let foot = |link: &str, l: f64| FootSpec {
+        name: format!("{link}_foot"),
+        link: link.into(),
+        offset: [0.0, 0.0, -l],
+    };
+    let feet = vec![
+        foot("HFL", lh_f),
+        foot("HFR", lh_f),
+        foot("HBL", lh_b),
+        foot("HBR", lh_b),
+    ];
     let spec = SkeletonSpec {
         name: "cheetah-24".into(),
         description: format!(
@@ -607,6 +647,8 @@ pub fn cheetah24(animal: &str) -> Skeleton {
         coordinates,
         links,
         markers,
+        motors,
+        feet,
     };
     Skeleton::from_spec(spec, "built-in cheetah-24").expect("built-in skeleton is valid")
 }

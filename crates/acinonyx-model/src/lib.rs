@@ -16,4 +16,4 @@ pub use builtin::{
     acinoset, builtin, cheetah24, cheetah_params, CheetahParams, BUILTIN_NAMES, CHEETAH24_COORDS,
 };
 pub use fk::{Frames, Real};
-pub use spec::{Skeleton, SkeletonError, SkeletonSpec};
+pub use spec::{Foot, FootSpec, Motor, MotorSpec, Skeleton, SkeletonError, SkeletonSpec};

@@ -165,6 +165,37 @@ pub struct MarkerSpec {
     pub sigma_px: f64,
 }
 
+/// A motor: torques between two links about axes of the first one (for physics).
+///
+/// A torque τ about axis `a` acts as the world-frame torque `τ·(R_parent e_a)` on `parent` and its opposite on
+/// `child`; each axis is one torque degree of freedom, named `{name}_{axis}`. `parent` is the link whose axes
+/// the torques are about (it need not be the child's parent in the tree).
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MotorSpec {
+    /// Unique name.
+    pub name: String,
+    /// Link whose axes the torques are about and which receives +τ.
+    pub parent: String,
+    /// Link that receives −τ.
+    pub child: String,
+    /// Axes of `parent`, e.g. `"xyz"`, `"yz"`, `"y"` (each once).
+    pub axes: String,
+}
+
+/// A foot: a contact point fixed in a link (for physics and contact detection).
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FootSpec {
+    /// Unique name (e.g. `HFL_foot`).
+    pub name: String,
+    /// Link the contact point is fixed to.
+    pub link: String,
+    /// Offset in the link frame relative to the link origin (metres).
+    #[serde(default)]
+    pub offset: [f64; 3],
+}
+
 /// The file format: a whole skeleton.
 #[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -182,6 +213,12 @@ pub struct SkeletonSpec {
     pub links: Vec<LinkSpec>,
     /// Markers, in output order.
     pub markers: Vec<MarkerSpec>,
+    /// Optional motors (torque degrees of freedom), in output order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub motors: Vec<MotorSpec>,
+    /// Optional feet (contact points), in output order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub feet: Vec<FootSpec>,
 }
 
 /// Why a skeleton file was rejected.
@@ -259,6 +296,8 @@ pub struct Link {
     pub mass: Option<f64>,
     /// COM in the link frame.
     pub com: [f64; 3],
+    /// Principal moments of inertia about the COM along the link axes (kg m²).
+    pub inertia: Option<[f64; 3]>,
 }
 
 /// A compiled marker.
@@ -274,6 +313,30 @@ pub struct Marker {
     pub sigma_px: f64,
 }
 
+/// A compiled motor.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Motor {
+    /// Name.
+    pub name: String,
+    /// Link whose axes the torques are about (receives +τ).
+    pub parent: usize,
+    /// Link receiving −τ.
+    pub child: usize,
+    /// Axes, one torque degree of freedom each.
+    pub axes: Vec<Axis>,
+}
+
+/// A compiled foot.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Foot {
+    /// Name.
+    pub name: String,
+    /// Link index.
+    pub link: usize,
+    /// Offset in the link frame.
+    pub offset: [f64; 3],
+}
+
 /// A validated skeleton, ready for forward kinematics.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Skeleton {
@@ -283,6 +346,10 @@ pub struct Skeleton {
     pub links: Vec<Link>,
     /// Markers.
     pub markers: Vec<Marker>,
+    /// Motors (empty if the file has none).
+    pub motors: Vec<Motor>,
+    /// Feet (empty if the file has none).
+    pub feet: Vec<Foot>,
 }
 
 fn invalid(ctx: &str, field: impl Into<String>, message: impl Into<String>) -> SkeletonError {
@@ -523,6 +590,15 @@ impl Skeleton {
                     return Err(invalid(ctx, f + ".mass", "expected a finite mass ≥ 0 (kg)"));
                 }
             }
+            if let Some(inertia) = l.inertia {
+                if !inertia.iter().all(|v| v.is_finite() && *v >= 0.0) {
+                    return Err(invalid(
+                        ctx,
+                        f + ".inertia",
+                        "expected three finite principal moments ≥ 0 (kg m²)",
+                    ));
+                }
+            }
             links.push(Link {
                 name: l.name.clone(),
                 parent,
@@ -531,6 +607,7 @@ impl Skeleton {
                 joint,
                 mass: l.mass,
                 com: l.com,
+                inertia: l.inertia,
             });
         }
         if links.is_empty() {
@@ -596,10 +673,98 @@ impl Skeleton {
                 "a skeleton needs at least one marker",
             ));
         }
+        let mut motors = Vec::with_capacity(spec.motors.len());
+        let mut motor_names = BTreeMap::new();
+        for (i, m) in spec.motors.iter().enumerate() {
+            let f = format!("motors[{i}]");
+            if m.name.is_empty() || motor_names.insert(m.name.clone(), i).is_some() {
+                return Err(invalid(
+                    ctx,
+                    f + ".name",
+                    format!("motor name '{}' is empty or repeated", m.name),
+                ));
+            }
+            let find = |field: &str, name: &str| {
+                link_index.get(name).copied().ok_or_else(|| {
+                    invalid(
+                        ctx,
+                        format!("{f}.{field}"),
+                        format!("unknown link '{name}'"),
+                    )
+                })
+            };
+            let (parent, child) = (find("parent", &m.parent)?, find("child", &m.child)?);
+            if parent == child {
+                return Err(invalid(
+                    ctx,
+                    f + ".child",
+                    "a motor acts between two different links",
+                ));
+            }
+            let mut axes = Vec::new();
+            for ch in m.axes.chars() {
+                let a = match ch {
+                    'x' => Axis::X,
+                    'y' => Axis::Y,
+                    'z' => Axis::Z,
+                    _ => {
+                        return Err(invalid(
+                            ctx,
+                            f + ".axes",
+                            format!("'{}': expected letters of \"xyz\"", m.axes),
+                        ))
+                    }
+                };
+                if axes.contains(&a) {
+                    return Err(invalid(
+                        ctx,
+                        f + ".axes",
+                        format!("'{}' names an axis twice", m.axes),
+                    ));
+                }
+                axes.push(a);
+            }
+            if axes.is_empty() {
+                return Err(invalid(ctx, f + ".axes", "expected at least one axis of \"xyz\""));
+            }
+            motors.push(Motor {
+                name: m.name.clone(),
+                parent,
+                child,
+                axes,
+            });
+        }
+        let mut feet = Vec::with_capacity(spec.feet.len());
+        let mut foot_names = BTreeMap::new();
+        for (i, ft) in spec.feet.iter().enumerate() {
+            let f = format!("feet[{i}]");
+            if ft.name.is_empty() || foot_names.insert(ft.name.clone(), i).is_some() {
+                return Err(invalid(
+                    ctx,
+                    f + ".name",
+                    format!("foot name '{}' is empty or repeated", ft.name),
+                ));
+            }
+            let link = *link_index.get(&ft.link).ok_or_else(|| {
+                invalid(
+                    ctx,
+                    format!("{f}.link"),
+                    format!("unknown link '{}'", ft.link),
+                )
+            })?;
+            finite3(ctx, &format!("{f}.offset"), &ft.offset)?;
+            feet.push(Foot {
+                name: ft.name.clone(),
+                link,
+                offset: ft.offset,
+            });
+        }
         Ok(Skeleton {
             spec,
             links,
             markers,
+            motors,
+            feet,
         })
     }
 
@@ -683,6 +848,30 @@ impl Skeleton {
     /// Model σ of every coordinate.
     pub fn sigmas(&self) -> Vec<f64> {
         self.spec.coordinates.iter().map(|c| c.sigma).collect()
+    }
+    /// Names of the torque degrees of freedom, `{motor}_{axis}`, in order.
+    pub fn motor_dof_names(&self) -> Vec<String> {
+        self.motors
+            .iter()
+            .flat_map(|m| {
+                m.axes.iter().map(move |a| {
+                    let c = match a {
+                        Axis::X => 'x',
+                        Axis::Y => 'y',
+                        Axis::Z => 'z',
+                    };
+                    format!("{}_{c}", m.name)
+                })
+            })
+            .collect()
+    }
+    /// Number of torque degrees of freedom (one per motor axis).
+    pub fn n_motor_dofs(&self) -> usize {
+        self.motors.iter().map(|m| m.axes.len()).sum()
+    }
+    /// Index of a link by name.
+    pub fn link_index(&self, name: &str) -> Option<usize> {
+        self.links.iter().position(|l| l.name == name)
     }
     /// Total mass if every link has one.
     pub fn total_mass(&self) -> Option<f64> {
