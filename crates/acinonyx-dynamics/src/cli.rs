@@ -22,7 +22,7 @@ pub struct ContactsArgs {
     #[arg(long)]
     pub estimate: PathBuf,
     /// Trial folder with metadata.json (animal for the link parameters, fps, skeleton, optional
-    /// ground_plane_height).
+    /// ground_plane_height in m).
     #[arg(long)]
     pub trial: PathBuf,
     /// Output contact JSON (written only when detection succeeded).
@@ -30,7 +30,7 @@ pub struct ContactsArgs {
     pub out: PathBuf,
     /// Reproduce the paper's code exactly, quirks included (the default): crossings indexed in the
     /// velocity series without its zeros, the last argmin search one frame short, windows at the trial's
-    /// end two frames short, a non-zero ground height counted twice.
+    /// end two frames short.
     #[arg(long, overrides_with = "no_paper_quirks")]
     pub paper_quirks: bool,
     /// Detect as intended instead: crossings at their frames, full searches and windows.
@@ -40,6 +40,10 @@ pub struct ContactsArgs {
     /// else cheetah-24.
     #[arg(long)]
     pub skeleton: Option<String>,
+    /// Height of the ground plane (m, world z): feet count as low below ground + 0.05 m. Default:
+    /// metadata.json's `ground_plane_height`, else 0.
+    #[arg(long, allow_hyphen_values = true)]
+    pub ground_height: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -328,7 +332,10 @@ pub fn contacts(args: &ContactsArgs) -> Result<(ContactSchedule, String)> {
         .expect("two frames or more");
     let opts = ContactOptions {
         paper_quirks: !args.no_paper_quirks,
-        ground_height: meta.ground_plane_height.unwrap_or(0.0),
+        ground_height: args
+            .ground_height
+            .or(meta.ground_plane_height)
+            .unwrap_or(0.0),
         ..Default::default()
     };
     let schedule = detect_contacts(&tracks, speed, fps, est.start_frame, &opts);

@@ -4,8 +4,8 @@
 //!
 //! 1. Stance duration T = 0.144 − 0.006·v̄ s (the line through (9 m/s, 0.09 s) and (14 m/s, 0.06 s));
 //!    n = round(T·fps) (Python's round: ties to even), half = ⌊n/2⌋.
-//! 2. Per foot: frames whose height is below the threshold (0.05 m above the ground), grouped into runs of
-//!    consecutive frames.
+//! 2. Per foot: frames whose height above the ground is below the threshold (0.05 m), grouped into runs
+//!    of consecutive frames.
 //! 3. Positive zero crossings (− → +) of the foot's vertical velocity, ±2 frames around each.
 //! 4. Per run: the argmin of the height from just after the previous run up to the next run; the run is a
 //!    contact if one of argmin−2..argmin+2 is in (run ∩ crossings); the stance window is
@@ -16,8 +16,13 @@
 //! With [`ContactOptions::paper_quirks`] the code's quirks are reproduced, so that the paper's schedules
 //! come out exactly: the crossing positions index the velocity series *after* its exact zeros were
 //! removed; the last run's argmin search stops one frame before the end; a window past the last frame is
-//! moved by (end − N − 1) instead of (end − N + 1), which shortens it by two frames; and a non-zero
-//! ground height counts twice in the threshold. Without them each of these is done as intended.
+//! moved by (end − N − 1) instead of (end − N + 1), which shortens it by two frames. Without them each of
+//! these is done as intended.
+//!
+//! The ground plane height counts once (height − ground < 0.05 m). With the ground heights the paper's
+//! physics results imply for the four development trials (0.10, 0.08, −0.05, −0.08 m: stored foot height =
+//! foot z − ground), this reproduces all four published schedules exactly; counting the ground twice
+//! (height − ground < ground + 0.05 m) adds contacts the paper does not have.
 
 use std::fmt::Write as _;
 
@@ -193,11 +198,7 @@ pub fn detect_contacts(
     let even = n_st.rem_euclid(2) == 0;
     let quirk = opts.paper_quirks;
     let g = opts.ground_height;
-    let limit = if quirk {
-        g + opts.height_threshold
-    } else {
-        opts.height_threshold
-    };
+    let limit = opts.height_threshold;
     let mut contacts: Vec<(String, Option<Vec<Contact>>)> = Vec::new();
     let mut n_frames = 0usize;
     for (foot, name) in tracks.names.iter().enumerate() {
