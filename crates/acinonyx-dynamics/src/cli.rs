@@ -2,7 +2,8 @@
 //! contact JSON.
 
 use crate::contacts::{
-    backward_rates, detect_contacts, feet_from_absolute, ContactOptions, ContactSchedule, FootTracks,
+    backward_rates, detect_contacts, feet_from_absolute, ContactOptions, ContactSchedule,
+    FootTracks,
 };
 use crate::{ComTrajectory, Dynamics};
 use anyhow::{bail, ensure, Context, Result};
@@ -99,10 +100,14 @@ fn read_json(path: &Path, animal: &str) -> Result<Estimate> {
         ..Default::default()
     };
     acinonyx_eval::read_paper_json(path, &opts)?;
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
-    let j: PaperStates = serde_json::from_str(&text)
-        .with_context(|| format!("{}: not a result JSON of the paper's layout", path.display()))?;
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("{}: cannot read", path.display()))?;
+    let j: PaperStates = serde_json::from_str(&text).with_context(|| {
+        format!(
+            "{}: not a result JSON of the paper's layout",
+            path.display()
+        )
+    })?;
     let skeleton = acinonyx_model::cheetah24(animal);
     let n_abs = 3 + 3 * skeleton.links.len();
     let (q, dq, absolute, key) = if let Some(q) = &j.q {
@@ -154,7 +159,11 @@ fn read_json(path: &Path, animal: &str) -> Result<Estimate> {
     })
 }
 
-fn read_dir(dir: &Path, args: &ContactsArgs, meta: &acinonyx_io::TrialMetadata) -> Result<Estimate> {
+fn read_dir(
+    dir: &Path,
+    args: &ContactsArgs,
+    meta: &acinonyx_io::TrialMetadata,
+) -> Result<Estimate> {
     let states = dir.join("states.csv");
     ensure!(
         states.is_file(),
@@ -375,10 +384,7 @@ pub fn run_contacts(args: &ContactsArgs) -> Result<()> {
             None => eprintln!("  {name}: no contact"),
             Some(list) => {
                 for c in list {
-                    eprintln!(
-                        "  {name}: frames {}..={} ({:?})",
-                        c.start, c.end, c.role
-                    );
+                    eprintln!("  {name}: frames {}..={} ({:?})", c.start, c.end, c.role);
                 }
             }
         }

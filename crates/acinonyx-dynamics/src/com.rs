@@ -1,6 +1,6 @@
 //! Total mass, the mass-weighted centre of mass (COM) and its velocity, per frame and over a trajectory.
 
-use crate::kinematics::{taylor, with_width};
+use crate::kinematics::{link_kinematics, with_width};
 use crate::model::{check, Dynamics};
 use crate::{DynamicsError, Result};
 
@@ -23,7 +23,11 @@ impl ComTrajectory {
             .map(|k| {
                 (k + 1 < n).then(|| {
                     let (a, b) = (position[k], position[k + 1]);
-                    [(b[0] - a[0]) * fps, (b[1] - a[1]) * fps, (b[2] - a[2]) * fps]
+                    [
+                        (b[0] - a[0]) * fps,
+                        (b[1] - a[1]) * fps,
+                        (b[2] - a[2]) * fps,
+                    ]
                 })
             })
             .collect();
@@ -57,7 +61,8 @@ impl Dynamics {
         for (l, b) in self.bodies.iter().enumerate() {
             let r = &f.rotation[l];
             for k in 0..3 {
-                let p = f.origin[l][k] + r[k][0] * b.com[0] + r[k][1] * b.com[1] + r[k][2] * b.com[2];
+                let p =
+                    f.origin[l][k] + r[k][0] * b.com[0] + r[k][1] * b.com[1] + r[k][2] * b.com[2];
                 c[k] += b.mass * p;
             }
         }
@@ -71,7 +76,7 @@ impl Dynamics {
         check("dq", dq, p)?;
         let z = vec![0.0; p];
         let v = with_width!(self, N => {
-            let (kin, _) = taylor::<N>(self, q, dq, &z);
+            let (kin, _, _) = link_kinematics::<N>(self, q, dq, &z, false);
             let mut v = [0.0; 3];
             for (k, b) in kin.iter().zip(&self.bodies) {
                 for a in 0..3 {

@@ -127,8 +127,15 @@ impl ContactSchedule {
                         if k > 0 {
                             s.push(',');
                         }
-                        write!(s, "[{},{},{},\"{}\"]", c.start, c.end, c.foot, c.role.as_str())
-                            .expect("writing to a String");
+                        write!(
+                            s,
+                            "[{},{},{},\"{}\"]",
+                            c.start,
+                            c.end,
+                            c.foot,
+                            c.role.as_str()
+                        )
+                        .expect("writing to a String");
                     }
                     s.push(']');
                 }

@@ -18,7 +18,7 @@
 //! with B the motors' generalised-force map ([`crate::TorqueModel`]) and F the world-frame foot forces.
 //! [`Dynamics::eom_jacobian`] gives r with its exact derivatives with respect to every argument.
 
-use crate::kinematics::{hessians, taylor, with_width, LinkHess, LinkKin};
+use crate::kinematics::{link_kinematics, with_width, LinkKin};
 use crate::model::{check, Dynamics, TorqueModel};
 use crate::Result;
 
@@ -84,9 +84,7 @@ fn col<const N: usize>(r: &[[f64; N]; 3], s: usize) -> [f64; 3] {
 
 /// World-frame inertia R diag(I) Rᵀ.
 fn world_inertia(r: &[[f64; 3]; 3], i: [f64; 3]) -> [[f64; 3]; 3] {
-    std::array::from_fn(|a| {
-        std::array::from_fn(|b| (0..3).map(|k| r[a][k] * i[k] * r[b][k]).sum())
-    })
+    std::array::from_fn(|a| std::array::from_fn(|b| (0..3).map(|k| r[a][k] * i[k] * r[b][k]).sum()))
 }
 
 /// A world torque applied to a link's rotational equation, with its derivative with respect to the
@@ -186,7 +184,7 @@ impl Dynamics {
     fn feet_only<const N: usize>(&self, q: &[f64], dq: &[f64]) -> Vec<FootState> {
         let p = self.n_coords();
         let z = vec![0.0; p];
-        let (_, pts) = taylor::<N>(self, q, dq, &z);
+        let (_, pts, _) = link_kinematics::<N>(self, q, dq, &z, false);
         pts.iter()
             .zip(&self.skeleton.feet)
             .map(|(pk, ft)| {
@@ -211,7 +209,7 @@ impl Dynamics {
     fn mass_only<const N: usize>(&self, q: &[f64]) -> Vec<f64> {
         let p = self.n_coords();
         let z = vec![0.0; p];
-        let (kin, _) = taylor::<N>(self, q, &z, &z);
+        let (kin, _, _) = link_kinematics::<N>(self, q, &z, &z, false);
         let mut m = vec![0.0; p * p];
         for (l, k) in kin.iter().enumerate() {
             let b = &self.bodies[l];
@@ -220,7 +218,8 @@ impl Dynamics {
             for &(i, s) in path {
                 let (jvs, jws) = (col(&k.jv, s), col(&k.jw, s));
                 for &(j, t) in path {
-                    m[i * p + j] += b.mass * dot(jvs, col(&k.jv, t)) + dot(jws, mv(&iw, col(&k.jw, t)));
+                    m[i * p + j] +=
+                        b.mass * dot(jvs, col(&k.jv, t)) + dot(jws, mv(&iw, col(&k.jw, t)));
                 }
             }
         }
@@ -228,7 +227,11 @@ impl Dynamics {
     }
 
     /// The motor torques as torque terms on links (residual sign: −B τ), with their q-derivatives.
-    fn torque_terms<const N: usize>(&self, kin: &[LinkKin<N>], tau: &[f64]) -> Vec<(usize, TorqueTerm)> {
+    fn torque_terms<const N: usize>(
+        &self,
+        kin: &[LinkKin<N>],
+        tau: &[f64],
+    ) -> Vec<(usize, TorqueTerm)> {
         let mut out = Vec::with_capacity(2 * tau.len());
         for (k, d) in self.dofs.iter().enumerate() {
             let (kp, kc) = (&kin[d.parent], &kin[d.child]);
@@ -301,7 +304,11 @@ impl Dynamics {
     }
 
     /// The torque direction of each DOF on (parent, child) for τ = 1 (residual sign), for ∂r/∂τ.
-    fn torque_directions<const N: usize>(&self, kin: &[LinkKin<N>], k: usize) -> ([f64; 3], [f64; 3]) {
+    fn torque_directions<const N: usize>(
+        &self,
+        kin: &[LinkKin<N>],
+        k: usize,
+    ) -> ([f64; 3], [f64; 3]) {
         let d = &self.dofs[k];
         let u = mv(&kin[d.parent].rot, d.axis);
         match self.torque_model {
@@ -324,9 +331,7 @@ impl Dynamics {
         jac: bool,
     ) -> (Vec<f64>, Option<EomJacobian>) {
         let p = self.n_coords();
-        let (kin, pts) = taylor::<N>(self, q, dq, ddq);
-        let hess: Option<(Vec<LinkHess<N>>, Vec<[[[f64; 3]; N]; N]>)> =
-            jac.then(|| hessians::<N>(self, q));
+        let (kin, pts, hess) = link_kinematics::<N>(self, q, dq, ddq, jac);
         let mut r = vec![0.0; p];
         let mut jm = jac.then(|| EomJacobian {
             residual: Vec::new(),
@@ -362,7 +367,8 @@ impl Dynamics {
                     cross(k.w, mv(&iw, jwt)),
                 );
                 // ∂I/∂q_t x = a_t × (I x) − I (a_t × x), a_t = J_ω[:, t].
-                let di = |x: [f64; 3]| add(cross(jwt, mv(&iw, x)), scale(-1.0, mv(&iw, cross(jwt, x))));
+                let di =
+                    |x: [f64; 3]| add(cross(jwt, mv(&iw, x)), scale(-1.0, mv(&iw, cross(jwt, x))));
                 dn_dq[t] = add(
                     add(di(k.al), mv(&iw, col(&k.dal, t))),
                     add(cross(dwt, iww), cross(k.w, add(di(k.w), mv(&iw, dwt)))),
@@ -374,7 +380,8 @@ impl Dynamics {
                 for &(j, t) in path {
                     let jvt = col(&k.jv, t);
                     jm.d_ddq[row + j] += b.mass * dot(jvs, jvt) + dot(jws, mv(&iw, col(&k.jw, t)));
-                    jm.d_dq[row + j] += 2.0 * b.mass * dot(jvs, col(&k.dv, t)) + dot(jws, dn_dqd[t]);
+                    jm.d_dq[row + j] +=
+                        2.0 * b.mass * dot(jvs, col(&k.dv, t)) + dot(jws, dn_dqd[t]);
                     jm.d_q[row + j] += dot(h.hc[s][t], f)
                         + b.mass * dot(jvs, col(&k.da, t))
                         + dot(h.djw[s][t], n)

@@ -113,7 +113,12 @@ fn poses<T: Real>(dy: &Dynamics, q: &[T]) -> (Vec<Mat3<T>>, Vec<[T; 3]>, Vec<[T;
     let feet = sk
         .feet
         .iter()
-        .map(|ft| add3(f.origin[ft.link], matvec_f(&f.rotation[ft.link], &ft.offset)))
+        .map(|ft| {
+            add3(
+                f.origin[ft.link],
+                matvec_f(&f.rotation[ft.link], &ft.offset),
+            )
+        })
         .collect();
     (f.rotation, coms, feet)
 }
@@ -310,14 +315,34 @@ pub(crate) fn hessians<const N: usize>(
                     }));
                 }
             }
-            LinkHess {
-                hc: hess3(cm),
-                djw,
-            }
+            LinkHess { hc: hess3(cm), djw }
         })
         .collect();
     let points = feet.iter().map(hess3).collect();
     (links, points)
+}
+
+/// Link and foot kinematics by the dynamics' [`crate::Derivatives`] method; with `hess`, also the second
+/// derivatives.
+#[allow(clippy::type_complexity)]
+pub(crate) fn link_kinematics<const N: usize>(
+    dy: &Dynamics,
+    q: &[f64],
+    dq: &[f64],
+    ddq: &[f64],
+    hess: bool,
+) -> (
+    Vec<LinkKin<N>>,
+    Vec<PointKin<N>>,
+    Option<(Vec<LinkHess<N>>, Vec<[[[f64; 3]; N]; N]>)>,
+) {
+    match dy.derivatives {
+        crate::Derivatives::Analytic => crate::analytic::kinematics::<N>(dy, q, dq, ddq, hess),
+        crate::Derivatives::DualNumbers => {
+            let (k, p) = taylor::<N>(dy, q, dq, ddq);
+            (k, p, hess.then(|| hessians::<N>(dy, q)))
+        }
+    }
 }
 
 /// Calls `$body` with the const `N` of the smallest supported width ≥ the skeleton's path width.

@@ -17,6 +17,7 @@
 //! [`kinematics`](crate) in ARCHITECTURE.md): whatever the joints — constraint-solved hinge angles of the
 //! paper's Euler-difference cheetah included — the map q → link poses is all the dynamics needs.
 
+mod analytic;
 pub mod cli;
 pub mod com;
 pub mod contacts;
@@ -30,5 +31,5 @@ pub use cli::{run_contacts, ContactsArgs};
 pub use com::ComTrajectory;
 pub use eom::{EomJacobian, FootState};
 pub use error::{DynamicsError, Result};
-pub use model::{Dynamics, TorqueModel, GRAVITY, MAX_PATH_COORDS};
+pub use model::{Derivatives, Dynamics, TorqueModel, GRAVITY, MAX_PATH_COORDS};
 pub use stencil::Stencil;

@@ -2,7 +2,7 @@
 //! the derivative slots of its tree and its motors and feet.
 
 use crate::error::{DynamicsError, Result};
-use acinonyx_model::spec::{Axis, Joint};
+use acinonyx_model::spec::{Axis, Convention, Joint};
 use acinonyx_model::Skeleton;
 
 /// Standard gravity (m/s²), acting along world −z.
@@ -23,6 +23,16 @@ pub enum TorqueModel {
     /// equals [`TorqueModel::Physical`] only when the parent's rotation maps its axis onto itself (e.g. a
     /// cheetah running along −x); running along +x (yaw π) it flips the sign of x and y torques.
     PaperBodyFrame,
+}
+
+/// How the derivatives of the link kinematics are computed (the results agree to rounding).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Derivatives {
+    /// `euler-difference` skeletons only: dual numbers on the joint-angle logic, closed forms for the
+    /// rotations and points (several times faster; the default where it applies).
+    Analytic,
+    /// The skeleton's whole forward kinematics in dual numbers (any skeleton).
+    DualNumbers,
 }
 
 /// Inertial parameters of one link.
@@ -62,6 +72,7 @@ pub struct Dynamics {
     pub(crate) dofs: Vec<TorqueDof>,
     pub(crate) gravity: f64,
     pub(crate) torque_model: TorqueModel,
+    pub(crate) derivatives: Derivatives,
     pub(crate) total_mass: f64,
 }
 
@@ -153,6 +164,11 @@ impl Dynamics {
             dofs,
             gravity: GRAVITY,
             torque_model: TorqueModel::Physical,
+            derivatives: if skeleton.spec.convention == Convention::EulerDifference {
+                Derivatives::Analytic
+            } else {
+                Derivatives::DualNumbers
+            },
             total_mass,
         })
     }
@@ -167,6 +183,22 @@ impl Dynamics {
     pub fn with_torque_model(mut self, m: TorqueModel) -> Self {
         self.torque_model = m;
         self
+    }
+
+    /// The same dynamics with another derivative method ([`Derivatives::Analytic`] needs an
+    /// `euler-difference` skeleton; for others the request is ignored).
+    pub fn with_derivatives(mut self, d: Derivatives) -> Self {
+        if d == Derivatives::DualNumbers
+            || self.skeleton.spec.convention == Convention::EulerDifference
+        {
+            self.derivatives = d;
+        }
+        self
+    }
+
+    /// The derivative method in use.
+    pub fn derivatives(&self) -> Derivatives {
+        self.derivatives
     }
 
     /// The skeleton.

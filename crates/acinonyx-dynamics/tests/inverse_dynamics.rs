@@ -14,7 +14,10 @@ fn check_against_lagrangian(sk: &acinonyx_model::Skeleton, q: &[f64], dq: &[f64]
         .map(|i| (0..p).map(|j| m[i * p + j] * ddq[j]).sum::<f64>() + c[i] + g[i])
         .collect();
     let e = rel_err(&id, &lag);
-    assert!(e < 1e-6, "inverse dynamics vs Lagrangian: rel. error {e:.2e}\n{id:?}\n{lag:?}");
+    assert!(
+        e < 1e-6,
+        "inverse dynamics vs Lagrangian: rel. error {e:.2e}\n{id:?}\n{lag:?}"
+    );
     let e = rel_err(&dy.mass_matrix(q).unwrap(), &m);
     assert!(e < 1e-9, "M vs ∂²E_k/∂q̇²: {e:.2e}");
     let e = rel_err(&dy.bias(q, dq).unwrap(), &c);
@@ -76,9 +79,16 @@ fn two_link_pendulum_matches_its_closed_form() {
         ];
         let id = dy.inverse_dynamics(&q, &dq, &ddq).unwrap();
         let e = rel_err(&id[3..], &want);
-        assert!(e < 1e-12, "pendulum: {:?} vs closed form {want:?} ({e:.1e})", &id[3..]);
+        assert!(
+            e < 1e-12,
+            "pendulum: {:?} vs closed form {want:?} ({e:.1e})",
+            &id[3..]
+        );
         let m = dy.mass_matrix(&q).unwrap();
-        let e = rel_err(&[m[3 * 5 + 3], m[3 * 5 + 4], m[4 * 5 + 4]], &[m11, m12, m22]);
+        let e = rel_err(
+            &[m[3 * 5 + 3], m[3 * 5 + 4], m[4 * 5 + 4]],
+            &[m11, m12, m22],
+        );
         assert!(e < 1e-12, "pendulum M: {e:.1e}");
         check_against_lagrangian(&sk, &q, &dq, &ddq);
     }
@@ -88,7 +98,9 @@ fn two_link_pendulum_matches_its_closed_form() {
 fn solve(mut a: Vec<f64>, mut b: Vec<f64>) -> Vec<f64> {
     let n = b.len();
     for k in 0..n {
-        let p = (k..n).max_by(|&i, &j| a[i * n + k].abs().total_cmp(&a[j * n + k].abs())).unwrap();
+        let p = (k..n)
+            .max_by(|&i, &j| a[i * n + k].abs().total_cmp(&a[j * n + k].abs()))
+            .unwrap();
         for j in 0..n {
             a.swap(k * n + j, p * n + j);
         }
@@ -142,7 +154,9 @@ fn swinging_chain_conserves_energy_under_rk4() {
     let mut max_drift: f64 = 0.0;
     let mut moved: f64 = 0.0;
     for _ in 0..3000 {
-        let add = |a: &[f64], b: &[f64], s: f64| -> Vec<f64> { a.iter().zip(b).map(|(x, y)| x + s * y).collect() };
+        let add = |a: &[f64], b: &[f64], s: f64| -> Vec<f64> {
+            a.iter().zip(b).map(|(x, y)| x + s * y).collect()
+        };
         let k1v = accel(&q, &dq);
         let k1x = dq.clone();
         let k2v = accel(&add(&q, &k1x, h / 2.0), &add(&dq, &k1v, h / 2.0));
@@ -159,7 +173,10 @@ fn swinging_chain_conserves_energy_under_rk4() {
         moved = moved.max((q[3] - 1.1).abs());
     }
     assert!(moved > 0.5, "the chain should swing (moved {moved})");
-    assert!(max_drift < 1e-7, "energy drift {max_drift:.2e} of the energy scale over 3 s");
+    assert!(
+        max_drift < 1e-7,
+        "energy drift {max_drift:.2e} of the energy scale over 3 s"
+    );
 }
 
 #[test]
@@ -169,16 +186,16 @@ fn skeletons_without_inertial_parameters_are_named_errors() {
         matches!(&e, DynamicsError::MissingInertial { link, field: "mass", index: 0, .. } if link == "head"),
         "{e}"
     );
-    let text = pendulum_toml(1.0, 1.0, 0.5, 0.2, 0.2, 0.01, 0.01).replace("inertia = [0.03, 0.02, 0.01]\n", "");
+    let text = pendulum_toml(1.0, 1.0, 0.5, 0.2, 0.2, 0.01, 0.01)
+        .replace("inertia = [0.03, 0.02, 0.01]\n", "");
     let text = text.replace("inertia = [0.03, 0.01, 0.01]\n", "");
-    let sk = skeleton_from_toml(&text.replace(
-        &format!("inertia = [0.03, {}, 0.01]\n", 0.01),
-        "",
-    ));
+    let sk = skeleton_from_toml(&text.replace(&format!("inertia = [0.03, {}, 0.01]\n", 0.01), ""));
     let e = Dynamics::new(&sk).unwrap_err();
     assert!(e.to_string().contains("'lower' has no `inertia`"), "{e}");
     let dy = Dynamics::new(&cheetah()).unwrap();
-    let e = dy.inverse_dynamics(&[0.0; 3], &[0.0; 28], &[0.0; 28]).unwrap_err();
+    let e = dy
+        .inverse_dynamics(&[0.0; 3], &[0.0; 28], &[0.0; 28])
+        .unwrap_err();
     assert_eq!(e.to_string(), "q: expected 28 values, got 3");
     let mut q = vec![0.0; 28];
     q[4] = f64::NAN;

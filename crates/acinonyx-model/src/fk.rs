@@ -370,6 +370,47 @@ impl Skeleton {
         self.frames(q).euler
     }
 
+    /// The absolute Euler angles (φ, θ, ψ) of every link in any scalar type, from the angle logic alone
+    /// (no rotation matrices or origins): equal to [`Frames::euler`] of [`Skeleton::frames`]. `None` for
+    /// the relative convention.
+    pub fn euler_angles<T: Real>(&self, q: &[T]) -> Option<Vec<[T; 3]>> {
+        if self.spec.convention != crate::spec::Convention::EulerDifference {
+            return None;
+        }
+        assert_eq!(q.len(), self.n_coords(), "coordinate vector length");
+        let mut eul: Vec<[T; 3]> = Vec::with_capacity(self.links.len());
+        for (l, link) in self.links.iter().enumerate() {
+            let e = self.link_euler_angles(l, link.parent.map(|p| eul[p]), q);
+            eul.push(e);
+        }
+        Some(eul)
+    }
+
+    /// The absolute Euler angles of link `l` (euler-difference convention) from its parent's absolute
+    /// angles and the coordinates `q` (only the link's own joint coordinates are read), in any scalar
+    /// type: one step of [`Skeleton::euler_angles`]. Panics for a relative-convention link.
+    pub fn link_euler_angles<T: Real>(&self, l: usize, parent: Option<[T; 3]>, q: &[T]) -> [T; 3] {
+        let Joint::Euler {
+            kind,
+            phi,
+            theta,
+            psi,
+        } = &self.links[l].joint
+        else {
+            panic!("link_euler_angles needs an euler-difference skeleton")
+        };
+        let parent = parent.map(|pe| {
+            let axes = move || {
+                let [f, t, s] = pe.map(|a| a.sin_cos());
+                let (th, ps) = (pe[1].re(), pe[2].re());
+                let px = [ps.cos() * th.cos(), ps.sin() * th.cos(), -th.sin()];
+                (y_axis_from_sin_cos(f, t, s), px)
+            };
+            (pe, axes)
+        });
+        euler_angles(*kind, parent, q, *phi, *theta, *psi)
+    }
+
     /// The quantities the constant-acceleration model acts on, as a linear map of the coordinates:
     /// `(rows, sigma)` with quantity i = Σ_p rows[i][p]·q_p and model σ_i > 0. For the relative convention
     /// these are the coordinates with σ > 0. For the euler-difference convention with link `angle_sigma`,

@@ -725,7 +725,11 @@ impl Skeleton {
                 axes.push(a);
             }
             if axes.is_empty() {
-                return Err(invalid(ctx, f + ".axes", "expected at least one axis of \"xyz\""));
+                return Err(invalid(
+                    ctx,
+                    f + ".axes",
+                    "expected at least one axis of \"xyz\"",
+                ));
             }
             motors.push(Motor {
                 name: m.name.clone(),

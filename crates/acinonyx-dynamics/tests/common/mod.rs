@@ -107,7 +107,11 @@ pub fn chain_toml(axes: &[char]) -> String {
     }
     s += "[[links]]\nname = \"anchor\"\nposition = [\"x\", \"y\", \"z\"]\nmass = 0.0\ninertia = [0.0, 0.0, 0.0]\n";
     for (i, a) in axes.iter().enumerate() {
-        let parent = if i == 0 { "anchor".to_string() } else { format!("l{}", i - 1) };
+        let parent = if i == 0 {
+            "anchor".to_string()
+        } else {
+            format!("l{}", i - 1)
+        };
         let origin = if i == 0 { 0.0 } else { -0.3 };
         s += &format!(
             "[[links]]\nname = \"l{i}\"\nparent = \"{parent}\"\norigin = [0.02, 0.0, {origin}]\n\
@@ -137,12 +141,12 @@ pub fn skeleton_from_toml(text: &str) -> Skeleton {
 
 /// Per link: COM velocity and world angular velocity for (q, q̇), from the model's forward kinematics in
 /// one dual number along q̇ (independent of the crate under test).
-pub fn link_velocities(sk: &Skeleton, q: &[f64], dq: &[f64]) -> Vec<([f64; 3], [f64; 3], [[f64; 3]; 3])> {
-    let qd: Vec<Dual64> = q
-        .iter()
-        .zip(dq)
-        .map(|(&a, &b)| Dual64::new(a, b))
-        .collect();
+pub fn link_velocities(
+    sk: &Skeleton,
+    q: &[f64],
+    dq: &[f64],
+) -> Vec<([f64; 3], [f64; 3], [[f64; 3]; 3])> {
+    let qd: Vec<Dual64> = q.iter().zip(dq).map(|(&a, &b)| Dual64::new(a, b)).collect();
     let f = sk.frames(&qd);
     sk.links
         .iter()
@@ -150,7 +154,12 @@ pub fn link_velocities(sk: &Skeleton, q: &[f64], dq: &[f64]) -> Vec<([f64; 3], [
         .map(|(l, link)| {
             let r = &f.rotation[l];
             let c: Vec<Dual64> = (0..3)
-                .map(|k| f.origin[l][k] + r[k][0] * link.com[0] + r[k][1] * link.com[1] + r[k][2] * link.com[2])
+                .map(|k| {
+                    f.origin[l][k]
+                        + r[k][0] * link.com[0]
+                        + r[k][1] * link.com[1]
+                        + r[k][2] * link.com[2]
+                })
                 .collect();
             let v = [c[0].eps, c[1].eps, c[2].eps];
             // ω̂ = Ṙ Rᵀ.
@@ -174,7 +183,9 @@ pub fn kinetic(sk: &Skeleton, q: &[f64], dq: &[f64]) -> f64 {
         .map(|((v, w, r), link)| {
             let m = link.mass.unwrap();
             let i = link.inertia.unwrap();
-            let wb: Vec<f64> = (0..3).map(|k| r[0][k] * w[0] + r[1][k] * w[1] + r[2][k] * w[2]).collect();
+            let wb: Vec<f64> = (0..3)
+                .map(|k| r[0][k] * w[0] + r[1][k] * w[1] + r[2][k] * w[2])
+                .collect();
             0.5 * m * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
                 + 0.5 * (i[0] * wb[0] * wb[0] + i[1] * wb[1] * wb[1] + i[2] * wb[2] * wb[2])
         })
@@ -189,7 +200,10 @@ pub fn potential(sk: &Skeleton, q: &[f64]) -> f64 {
         .enumerate()
         .map(|(l, link)| {
             let r = &f.rotation[l];
-            let z = f.origin[l][2] + r[2][0] * link.com[0] + r[2][1] * link.com[1] + r[2][2] * link.com[2];
+            let z = f.origin[l][2]
+                + r[2][0] * link.com[0]
+                + r[2][1] * link.com[1]
+                + r[2][2] * link.com[2];
             link.mass.unwrap() * G * z
         })
         .sum()
@@ -206,15 +220,23 @@ pub fn lagrangian_mcg(sk: &Skeleton, q: &[f64], dq: &[f64]) -> (Vec<f64>, Vec<f6
             v[j] += 1.0;
             kinetic(sk, q, &v)
         };
-        let diag: Vec<f64> = (0..p).map(|i| kinetic(sk, q, &{
-            let mut v = vec![0.0; p];
-            v[i] = 1.0;
-            v
-        })).collect();
+        let diag: Vec<f64> = (0..p)
+            .map(|i| {
+                kinetic(sk, q, &{
+                    let mut v = vec![0.0; p];
+                    v[i] = 1.0;
+                    v
+                })
+            })
+            .collect();
         let mut m = vec![0.0; p * p];
         for i in 0..p {
             for j in 0..p {
-                m[i * p + j] = if i == j { 2.0 * diag[i] } else { e(i, j) - diag[i] - diag[j] };
+                m[i * p + j] = if i == j {
+                    2.0 * diag[i]
+                } else {
+                    e(i, j) - diag[i] - diag[j]
+                };
             }
         }
         m
@@ -226,7 +248,9 @@ pub fn lagrangian_mcg(sk: &Skeleton, q: &[f64], dq: &[f64]) -> (Vec<f64>, Vec<f6
     let mut c = vec![0.0; p];
     let mut g = vec![0.0; p];
     for i in 0..p {
-        let mdot_dq: f64 = (0..p).map(|j| (mp[i * p + j] - mm[i * p + j]) / (2.0 * h) * dq[j]).sum();
+        let mdot_dq: f64 = (0..p)
+            .map(|j| (mp[i * p + j] - mm[i * p + j]) / (2.0 * h) * dq[j])
+            .sum();
         let (mut a, mut b) = (q.to_vec(), q.to_vec());
         a[i] += h;
         b[i] -= h;
@@ -240,5 +264,8 @@ pub fn lagrangian_mcg(sk: &Skeleton, q: &[f64], dq: &[f64]) -> (Vec<f64>, Vec<f6
 /// max |a − b| / (1 + max |b|).
 pub fn rel_err(a: &[f64], b: &[f64]) -> f64 {
     let scale = 1.0 + b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    a.iter().zip(b).fold(0.0f64, |m, (x, y)| m.max((x - y).abs())) / scale
+    a.iter()
+        .zip(b)
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+        / scale
 }
