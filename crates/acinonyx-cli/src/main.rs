@@ -26,6 +26,8 @@ enum Command {
     Demo(demo::DemoArgs),
     /// Compare an estimate with a reference trajectory (MPE, MPJPE, CVE as the monocular paper codes them).
     Evaluate(acinonyx_eval::EvaluateArgs),
+    /// Detect foot contacts of a reconstruction as the monocular paper does; writes its contact JSON.
+    Contacts(acinonyx_dynamics::ContactsArgs),
     /// Print a skeleton (built-in or file) in the documented TOML format.
     Skeleton(SkeletonArgs),
     /// Simulate the rotating-camera rig in closed loop and measure capture yield.
@@ -132,6 +134,7 @@ fn main() {
         Command::Reconstruct(a) => run_reconstruct(&a),
         Command::Demo(a) => demo::run(&a),
         Command::Evaluate(a) => acinonyx_eval::run_evaluate(&a),
+        Command::Contacts(a) => acinonyx_dynamics::run_contacts(&a),
         Command::Skeleton(a) => {
             acinonyx::load_skeleton(&a.name, a.animal.as_deref()).map(|s| print!("{}", s.to_toml()))
         }
