@@ -320,6 +320,16 @@ fn stencil_window_jacobians_match_finite_differences() {
     let tau = vec![5.0; 22];
     let forces = vec![50.0; 12];
     let fps = 90.0;
+    // The weights are the documented differences: exact for q(t) = a + b t + c t².
+    let (a, b, c) = (0.3, -1.2, 4.0);
+    let at = |k: f64| vec![a + b * k / fps + c * (k / fps).powi(2)];
+    let (q0, q1, q2) = (at(0.0), at(1.0), at(2.0));
+    let [q, dq, ddq] = Stencil::Central.states([&q0, &q1, &q2], fps);
+    assert!((q[0] - q1[0]).abs() < 1e-15 && (dq[0] - (b + 2.0 * c / fps)).abs() < 1e-12);
+    assert!((ddq[0] - 2.0 * c).abs() < 1e-9);
+    let [q, dq, ddq] = Stencil::Backward.states([&q0, &q1, &q2], fps);
+    assert!((q[0] - q2[0]).abs() < 1e-15 && (dq[0] - (q2[0] - q1[0]) * fps).abs() < 1e-12);
+    assert!((ddq[0] - 2.0 * c).abs() < 1e-9);
     for st in [Stencil::Backward, Stencil::Central] {
         let [q, dq, ddq] = st.states([&w[0], &w[1], &w[2]], fps);
         let j = dy.eom_jacobian(&q, &dq, &ddq, &tau, &forces).unwrap();
