@@ -176,6 +176,73 @@ fn eps<const K: usize>(x: &DualSVec64<K>) -> [f64; K] {
     }
 }
 
+fn is_hinge(link: &acinonyx_model::spec::Link) -> bool {
+    matches!(
+        link.joint,
+        acinonyx_model::spec::Joint::Euler {
+            kind: acinonyx_model::spec::EulerJointKind::HingeY,
+            ..
+        }
+    )
+}
+
+/// A hinge about the parent's y axis, R = R_parent·Ry(±q): its rotational kinematics from the parent's.
+fn hinge<const N: usize>(
+    dy: &Dynamics,
+    l: usize,
+    rp: &Rot<N>,
+    q: &[f64],
+    dq: &[f64],
+    ddq: &[f64],
+) -> Rot<N> {
+    let link = &dy.skeleton.links[l];
+    let acinonyx_model::spec::Joint::Euler { theta: Some(t), .. } = &link.joint else {
+        unreachable!("validated: a hinge has an angle")
+    };
+    let (c, sg) = (t.index, t.sign);
+    let sl = dy.slot_of[c];
+    let n = dy.paths[l].len();
+    let ax = [rp.r[0][1], rp.r[1][1], rp.r[2][1]];
+    let (u, ud) = (sg * dq[c], sg * ddq[c]);
+    let r = acinonyx_model::fk::matmul(
+        &rp.r,
+        &acinonyx_model::fk::rot(acinonyx_model::spec::Axis::Y, sg * q[c]),
+    );
+    let mut rot = Rot {
+        r,
+        w: add(rp.w, sc(u, ax)),
+        al: add(add(rp.al, sc(ud, ax)), sc(u, cross(rp.w, ax))),
+        jw: rp.jw,
+        jw_dot: rp.jw_dot,
+        dw: rp.dw,
+        dal: rp.dal,
+        djw: None,
+    };
+    let mut da = [[0.0; 3]; N];
+    for s in 0..n {
+        da[s] = cross(col(&rp.jw, s), ax);
+        acc(&mut rot.dw, s, sc(u, da[s]));
+        acc(
+            &mut rot.dal,
+            s,
+            add(
+                sc(ud, da[s]),
+                sc(u, add(cross(col(&rp.dw, s), ax), cross(rp.w, da[s]))),
+            ),
+        );
+    }
+    acc(&mut rot.jw, sl, sc(sg, ax));
+    acc(&mut rot.jw_dot, sl, sc(sg, cross(rp.w, ax)));
+    if let Some(pd) = &rp.djw {
+        let mut djw = pd.clone();
+        for t in 0..n {
+            djw[sl][t] = add(djw[sl][t], sc(sg, da[t]));
+        }
+        rot.djw = Some(djw);
+    }
+    rot
+}
+
 /// A link's absolute angles and their derivatives in slot space.
 struct Angles<const N: usize> {
     e: [f64; 3],
@@ -212,6 +279,19 @@ fn angles<const N: usize>(
     let mut out: Vec<Angles<N>> = Vec::with_capacity(sk.links.len());
     for (l, link) in sk.links.iter().enumerate() {
         let n = dy.paths[l].len();
+        if is_hinge(link) {
+            // A hinge's rotation follows from its parent's (see `kinematics`); its children are hinges.
+            out.push(Angles {
+                e: [0.0; 3],
+                ed: [0.0; 3],
+                edd: [0.0; 3],
+                je: [[0.0; N]; 3],
+                ded: [[0.0; N]; 3],
+                dedd: [[0.0; N]; 3],
+                he: None,
+            });
+            continue;
+        }
         let own: Vec<usize> = match &link.joint {
             acinonyx_model::spec::Joint::Euler {
                 phi, theta, psi, ..
@@ -360,6 +440,12 @@ pub(crate) fn kinematics<const N: usize>(
     let nl = sk.links.len();
     let mut rots: Vec<Rot<N>> = Vec::with_capacity(nl);
     for (l, an) in angs.iter().enumerate() {
+        if is_hinge(&sk.links[l]) {
+            let pi = sk.links[l].parent.expect("validated: a hinge has a parent");
+            let r = hinge::<N>(dy, l, &rots[pi], q, dq, ddq);
+            rots.push(r);
+            continue;
+        }
         let n = dy.paths[l].len();
         let (e, ed, edd) = (an.e, an.ed, an.edd);
         let (je, ded, dedd) = (&an.je, &an.ded, &an.dedd);

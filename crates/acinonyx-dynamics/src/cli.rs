@@ -54,7 +54,6 @@ struct PaperStates {
     q: Option<Vec<Vec<Option<f64>>>>,
     dq: Option<Vec<Vec<Option<f64>>>>,
     x: Option<Vec<Vec<Option<f64>>>>,
-    dx: Option<Vec<Vec<Option<f64>>>>,
 }
 
 /// A trajectory as contact detection needs it.
@@ -119,12 +118,21 @@ fn read_json(path: &Path, animal: &str) -> Result<Estimate> {
         (q, dq, true, "q (54 absolute coordinates)")
     } else if let Some(x) = &j.x {
         let p = skeleton.n_coords();
-        let q = rows(path, "x", x, p)?;
-        let dq = match &j.dx {
-            Some(d) => rows(path, "dx", d, p)?,
-            None => Vec::new(),
-        };
-        (q, dq, false, "x (28 reduced coordinates)")
+        // The paper's reduced coordinates read the legs as Euler differences; cheetah-24 has hinge
+        // angles there: convert, and take the rates by differences of the converted coordinates.
+        let q = rows(path, "x", x, p)?
+            .into_iter()
+            .map(|r| {
+                let a: [f64; 28] = r.try_into().expect("28 coordinates, checked");
+                acinonyx_model::builtin::cheetah24_from_paper_coords(&a).to_vec()
+            })
+            .collect();
+        (
+            q,
+            Vec::new(),
+            false,
+            "x (the paper's 28 reduced coordinates)",
+        )
     } else {
         bail!(
             "{}: neither `q` (54 absolute coordinates) nor `x` (28 reduced ones): contact detection needs \

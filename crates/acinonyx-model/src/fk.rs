@@ -372,9 +372,20 @@ impl Skeleton {
 
     /// The absolute Euler angles (φ, θ, ψ) of every link in any scalar type, from the angle logic alone
     /// (no rotation matrices or origins): equal to [`Frames::euler`] of [`Skeleton::frames`]. `None` for
-    /// the relative convention.
+    /// the relative convention and for skeletons with `hinge-y` joints (their angles follow from the
+    /// rotation, see [`Skeleton::link_euler_angles`]).
     pub fn euler_angles<T: Real>(&self, q: &[T]) -> Option<Vec<[T; 3]>> {
-        if self.spec.convention != crate::spec::Convention::EulerDifference {
+        if self.spec.convention != crate::spec::Convention::EulerDifference
+            || self.links.iter().any(|l| {
+                matches!(
+                    l.joint,
+                    Joint::Euler {
+                        kind: EulerJointKind::HingeY,
+                        ..
+                    }
+                )
+            })
+        {
             return None;
         }
         assert_eq!(q.len(), self.n_coords(), "coordinate vector length");
@@ -388,7 +399,8 @@ impl Skeleton {
 
     /// The absolute Euler angles of link `l` (euler-difference convention) from its parent's absolute
     /// angles and the coordinates `q` (only the link's own joint coordinates are read), in any scalar
-    /// type: one step of [`Skeleton::euler_angles`]. Panics for a relative-convention link.
+    /// type: one step of [`Skeleton::euler_angles`]. Panics for a relative-convention or `hinge-y` link
+    /// (a hinge's rotation is its parent's times Ry(±q), see [`Skeleton::frames`]).
     pub fn link_euler_angles<T: Real>(&self, l: usize, parent: Option<[T; 3]>, q: &[T]) -> [T; 3] {
         let Joint::Euler {
             kind,
