@@ -5,7 +5,10 @@ use acinonyx_dynamics::{Derivatives, Dynamics};
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 
-fn state() -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
+/// q, q̇, q̈, τ, foot forces.
+type State = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
+
+fn state() -> State {
     let mut s = 0x2545F4914F6CDD1Du64;
     let mut r = move || {
         s ^= s << 13;

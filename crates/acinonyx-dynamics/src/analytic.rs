@@ -10,7 +10,7 @@
 //! * a point P = o_root + Σ R_a w_a over the link chain moves with the chain's rotations:
 //!   ∂(R w)/∂q_s = J_ω[:, s] × R w, and its velocity, acceleration and Hessian follow term by term.
 
-use crate::kinematics::{LinkHess, LinkKin, PointKin, Rows};
+use crate::kinematics::{LinkHess, LinkKin, PointKin, Rows, SecondOrder};
 use crate::model::Dynamics;
 use acinonyx_model::fk::{euler_zyx, matvec_f};
 use num_dual::{Dual2, Dual2SVec64, DualSVec64};
@@ -311,11 +311,9 @@ fn angles<const N: usize>(
         let mut dzdd = [[0.0; N]; M];
         if let Some(pi) = link.parent {
             let pa = &out[pi];
-            for i in 0..3 {
-                jz[i] = pa.je[i];
-                dzd[i] = pa.ded[i];
-                dzdd[i] = pa.dedd[i];
-            }
+            jz[..3].copy_from_slice(&pa.je);
+            dzd[..3].copy_from_slice(&pa.ded);
+            dzdd[..3].copy_from_slice(&pa.dedd);
         }
         for (j, &c) in own.iter().enumerate() {
             jz[np + j][dy.slot_of[c]] = 1.0;
@@ -430,11 +428,7 @@ pub(crate) fn kinematics<const N: usize>(
     dq: &[f64],
     ddq: &[f64],
     hess: bool,
-) -> (
-    Vec<LinkKin<N>>,
-    Vec<PointKin<N>>,
-    Option<(Vec<LinkHess<N>>, Vec<[[[f64; 3]; N]; N]>)>,
-) {
+) -> (Vec<LinkKin<N>>, Vec<PointKin<N>>, Option<SecondOrder<N>>) {
     let sk = &dy.skeleton;
     let angs = angles::<N>(dy, q, dq, ddq, hess);
     let nl = sk.links.len();

@@ -50,6 +50,9 @@ pub(crate) struct PointKin<const N: usize> {
     pub dv: Rows<N>,
 }
 
+/// Second derivatives of every link and foot (feet: position Hessians).
+pub(crate) type SecondOrder<const N: usize> = (Vec<LinkHess<N>>, Vec<[[[f64; 3]; N]; N]>);
+
 /// Second slot derivatives of one link: `hc[s][t]` = ∂²c/∂q_s∂q_t and `djw[s][t]` = ∂J_ω[:, s]/∂q_t.
 #[derive(Clone, Debug)]
 pub(crate) struct LinkHess<const N: usize> {
@@ -101,7 +104,10 @@ fn add3<T: Real>(a: [T; 3], b: [T; 3]) -> [T; 3] {
 }
 
 /// Rotations, COMs and feet of every link for coordinates `q` in any scalar type.
-fn poses<T: Real>(dy: &Dynamics, q: &[T]) -> (Vec<Mat3<T>>, Vec<[T; 3]>, Vec<[T; 3]>) {
+/// Rotations, COMs and feet.
+type Poses<T> = (Vec<Mat3<T>>, Vec<[T; 3]>, Vec<[T; 3]>);
+
+fn poses<T: Real>(dy: &Dynamics, q: &[T]) -> Poses<T> {
     let sk = &dy.skeleton;
     let f = sk.frames(q);
     let coms = dy
@@ -272,10 +278,7 @@ fn hess3<const N: usize>(v: &[Th<N>; 3]) -> [[[f64; 3]; N]; N] {
 }
 
 /// The Hessian pass: per link, and per foot (`hc` only).
-pub(crate) fn hessians<const N: usize>(
-    dy: &Dynamics,
-    q: &[f64],
-) -> (Vec<LinkHess<N>>, Vec<[[[f64; 3]; N]; N]>) {
+pub(crate) fn hessians<const N: usize>(dy: &Dynamics, q: &[f64]) -> SecondOrder<N> {
     let qt: Vec<Th<N>> = (0..q.len())
         .map(|i| Th::<N>::from_re(q[i]).derivative(dy.slot_of[i]))
         .collect();
@@ -331,11 +334,7 @@ pub(crate) fn link_kinematics<const N: usize>(
     dq: &[f64],
     ddq: &[f64],
     hess: bool,
-) -> (
-    Vec<LinkKin<N>>,
-    Vec<PointKin<N>>,
-    Option<(Vec<LinkHess<N>>, Vec<[[[f64; 3]; N]; N]>)>,
-) {
+) -> (Vec<LinkKin<N>>, Vec<PointKin<N>>, Option<SecondOrder<N>>) {
     match dy.derivatives {
         crate::Derivatives::Analytic => crate::analytic::kinematics::<N>(dy, q, dq, ddq, hess),
         crate::Derivatives::DualNumbers => {

@@ -17,6 +17,9 @@
 //! [`kinematics`](crate) in ARCHITECTURE.md): whatever the joints — constraint-solved hinge angles of the
 //! paper's Euler-difference cheetah included — the map q → link poses is all the dynamics needs.
 
+// Index loops over 3-vectors and derivative slots mirror the formulas they implement.
+#![allow(clippy::needless_range_loop)]
+
 mod analytic;
 pub mod cli;
 pub mod com;

@@ -107,7 +107,6 @@ impl Dynamics {
         let mut paths: Vec<Vec<(usize, usize)>> = Vec::with_capacity(skeleton.links.len());
         for link in &skeleton.links {
             let mut path = link.parent.map_or_else(Vec::new, |pi| paths[pi].clone());
-            let mut next = path.len();
             let mut own: Vec<usize> = Vec::new();
             if let Some(pos) = link.position {
                 own.extend(pos.iter().map(|c| c.index));
@@ -118,10 +117,9 @@ impl Dynamics {
                     phi, theta, psi, ..
                 } => own.extend([phi, theta, psi].into_iter().flatten().map(|c| c.index)),
             }
-            for c in own {
+            for (next, c) in (path.len()..).zip(own) {
                 slot_of[c] = next;
                 path.push((c, next));
-                next += 1;
             }
             paths.push(path);
         }

@@ -1,6 +1,6 @@
 //! Shared helpers: skeletons, random states, and an energy oracle independent of the crate (the model's
 //! forward kinematics in dual numbers along q̇).
-#![allow(dead_code)]
+#![allow(dead_code, clippy::needless_range_loop)]
 
 use acinonyx_model::{cheetah24, Skeleton};
 use num_dual::Dual64;
@@ -139,13 +139,12 @@ pub fn skeleton_from_toml(text: &str) -> Skeleton {
     Skeleton::from_spec(spec, "test").expect("test skeleton is valid")
 }
 
+/// COM velocity, world angular velocity and rotation of one link.
+pub type LinkVelocity = ([f64; 3], [f64; 3], [[f64; 3]; 3]);
+
 /// Per link: COM velocity and world angular velocity for (q, q̇), from the model's forward kinematics in
 /// one dual number along q̇ (independent of the crate under test).
-pub fn link_velocities(
-    sk: &Skeleton,
-    q: &[f64],
-    dq: &[f64],
-) -> Vec<([f64; 3], [f64; 3], [[f64; 3]; 3])> {
+pub fn link_velocities(sk: &Skeleton, q: &[f64], dq: &[f64]) -> Vec<LinkVelocity> {
     let qd: Vec<Dual64> = q.iter().zip(dq).map(|(&a, &b)| Dual64::new(a, b)).collect();
     let f = sk.frames(&qd);
     sk.links
