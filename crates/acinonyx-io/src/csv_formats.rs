@@ -5,44 +5,28 @@ use std::path::Path;
 
 use crate::detections::{Assembler, Detections2d, Point2};
 use crate::error::{IoError, Result};
+use crate::limits::PixelBounds;
 
 /// The tolerance on likelihoods outside [0, 1] (rounding of the writer).
 const LIKELIHOOD_TOL: f64 = 1e-6;
 
-/// All records of a CSV file with their 1-based line numbers; no header interpretation, rows may differ in length.
-fn read_records(path: &Path) -> Result<Vec<(u64, Vec<String>)>> {
-    let file = std::fs::File::open(path).map_err(|e| IoError::io(path, e))?;
-    let mut rdr = csv::ReaderBuilder::new()
-        .has_headers(false)
-        .flexible(true)
-        .from_reader(std::io::BufReader::new(file));
-    let mut out = Vec::new();
-    let mut rec = csv::StringRecord::new();
-    loop {
-        match rdr.read_record(&mut rec) {
-            Ok(false) => break,
-            Ok(true) => {
-                let line = rec.position().map_or(0, |p| p.line());
-                out.push((line, rec.iter().map(|c| c.trim().to_string()).collect()));
-            }
-            Err(e) => return Err(csv_error(path, e)),
-        }
-    }
-    Ok(out)
+/// All records of a CSV file with their 1-based physical line numbers; no header interpretation, rows may
+/// differ in length.
+fn read_records(path: &Path, bytes: &[u8]) -> Result<Vec<(u64, Vec<String>)>> {
+    acinonyx_text::CsvRecords::new(bytes)
+        .map(|r| {
+            r.map(|r| (r.line, r.fields))
+                .map_err(|e| IoError::csv(path, e.line, None, e.message))
+        })
+        .collect()
 }
 
-fn csv_error(path: &Path, e: csv::Error) -> IoError {
-    let line = e.position().map_or(0, |p| p.line());
-    match e.into_kind() {
-        csv::ErrorKind::Io(source) => IoError::io(path, source),
-        csv::ErrorKind::Utf8 { err, .. } => IoError::csv(
-            path,
-            line,
-            Some(format!("field {}", err.field() + 1)),
-            "invalid UTF-8",
-        ),
-        other => IoError::csv(path, line, None, format!("{other:?}")),
+/// The bytes of a file (a folder is an error naming it).
+pub(crate) fn read_bytes(path: &Path) -> Result<Vec<u8>> {
+    if path.is_dir() {
+        return Err(IoError::trial(path, "is a folder, expected a file"));
     }
+    std::fs::read(path).map_err(|e| IoError::io(path, e))
 }
 
 /// Parses a numeric cell: empty / `nan` → `None` (missing), finite number → `Some`, anything else → error.
@@ -76,15 +60,25 @@ fn parse_cell(
     }
 }
 
-fn parse_frame(path: &Path, line: u64, cell: &str) -> Result<i64> {
-    cell.parse::<i64>().map_err(|_| {
+fn parse_frame(path: &Path, line: u64, col: usize, cell: &str) -> Result<i64> {
+    let column = || Some(format!("column {} (frame)", col + 1));
+    let f = cell.parse::<i64>().map_err(|_| {
         IoError::csv(
             path,
             line,
-            Some("column 1 (frame)".into()),
+            column(),
             format!("expected an integer video frame number, found `{cell}`"),
         )
-    })
+    })?;
+    if f < 0 {
+        return Err(IoError::csv(
+            path,
+            line,
+            column(),
+            format!("negative frame number {f} (video frames count from 0)"),
+        ));
+    }
+    Ok(f)
 }
 
 /// Combines parsed x, y, likelihood into a point; x and y must be both present or both missing.
@@ -96,6 +90,7 @@ fn make_point(
     (xc, x): (usize, Option<f64>),
     (yc, y): (usize, Option<f64>),
     l: Option<(usize, Option<f64>)>,
+    bounds: &PixelBounds,
 ) -> Result<Option<Point2>> {
     let likelihood = match l {
         Some((lc, Some(v))) => {
@@ -112,7 +107,15 @@ fn make_point(
         _ => None,
     };
     match (x, y) {
-        (Some(x), Some(y)) => Ok(Some(Point2 { x, y, likelihood })),
+        (Some(x), Some(y)) => match bounds.check(x, y) {
+            None => Ok(Some(Point2 { x, y, likelihood })),
+            Some(m) => Err(IoError::csv(
+                path,
+                line,
+                Some(format!("columns {}, {} ({name}/x, y)", xc + 1, yc + 1)),
+                m,
+            )),
+        },
         (None, None) => Ok(None),
         (None, Some(_)) | (Some(_), None) => {
             let (c, which) = if x.is_none() { (xc, "x") } else { (yc, "y") };
@@ -230,7 +233,18 @@ pub(crate) fn layout_columns(
 /// multi-animal files) into [`Detections2d`]. See the crate documentation for the accepted layout.
 pub fn read_dlc_csv(path: impl AsRef<Path>) -> Result<Detections2d> {
     let path = path.as_ref();
-    let recs = read_records(path)?;
+    parse_dlc_csv(path, &read_bytes(path)?, None)
+}
+
+/// [`read_dlc_csv`] of a file's bytes (`path` names it in errors); points must lie within
+/// [`PixelBounds::for_image`] of `image_size`.
+pub fn parse_dlc_csv(
+    path: &Path,
+    bytes: &[u8],
+    image_size: Option<[u32; 2]>,
+) -> Result<Detections2d> {
+    let bounds = PixelBounds::for_image(image_size);
+    let recs = read_records(path, bytes)?;
     let head = |i: usize| recs.get(i).map(|(l, r)| (*l, r.as_slice()));
     let expect_label = |i: usize, label: &str| -> Result<()> {
         match head(i) {
@@ -328,7 +342,7 @@ pub fn read_dlc_csv(path: impl AsRef<Path>) -> Result<Detections2d> {
                 ),
             ));
         }
-        let frame = parse_frame(path, line, &row[0])?;
+        let frame = parse_frame(path, line, 0, &row[0])?;
         let mut cells = Vec::with_capacity(names.len());
         for (name, &(xc, yc, lc)) in names.iter().zip(&cols) {
             let get = |c: usize, coord: &str| {
@@ -340,7 +354,7 @@ pub fn read_dlc_csv(path: impl AsRef<Path>) -> Result<Detections2d> {
                 Some(lc) => Some((lc, get(lc, "likelihood")?)),
                 None => None,
             };
-            cells.push(make_point(path, line, name, (xc, x), (yc, y), l)?);
+            cells.push(make_point(path, line, name, (xc, x), (yc, y), l, &bounds)?);
         }
         asm.push_row(frame, line, cells);
     }
@@ -358,7 +372,18 @@ pub fn read_dlc_csv(path: impl AsRef<Path>) -> Result<Detections2d> {
 /// ignored). Empty (or NaN) x and y mean "no point"; without a likelihood column every likelihood is `None`.
 pub fn read_points_csv(path: impl AsRef<Path>) -> Result<Detections2d> {
     let path = path.as_ref();
-    let recs = read_records(path)?;
+    parse_points_csv(path, &read_bytes(path)?, None)
+}
+
+/// [`read_points_csv`] of a file's bytes (`path` names it in errors); points must lie within
+/// [`PixelBounds::for_image`] of `image_size`.
+pub fn parse_points_csv(
+    path: &Path,
+    bytes: &[u8],
+    image_size: Option<[u32; 2]>,
+) -> Result<Detections2d> {
+    let bounds = PixelBounds::for_image(image_size);
+    let recs = read_records(path, bytes)?;
     let Some((hline, header)) = recs.first() else {
         return Err(IoError::csv(
             path,
@@ -409,20 +434,7 @@ pub fn read_points_csv(path: impl AsRef<Path>) -> Result<Detections2d> {
                 ),
             ));
         }
-        let frame = parse_frame(path, line, &row[fc]).map_err(|e| match e {
-            IoError::Csv {
-                path,
-                line,
-                message,
-                ..
-            } => IoError::Csv {
-                path,
-                line,
-                column: Some(format!("column {} (frame)", fc + 1)),
-                message,
-            },
-            e => e,
-        })?;
+        let frame = parse_frame(path, line, fc, &row[fc])?;
         let name = row[mc].as_str();
         if name.is_empty() {
             return Err(IoError::csv(
@@ -441,7 +453,7 @@ pub fn read_points_csv(path: impl AsRef<Path>) -> Result<Detections2d> {
             Some(lc) => Some((lc, get(lc, "likelihood")?)),
             None => None,
         };
-        let point = make_point(path, line, name, (xc, x), (yc, y), l)?;
+        let point = make_point(path, line, name, (xc, x), (yc, y), l, &bounds)?;
         let k = match markers.iter().position(|m| m == name) {
             Some(k) => k,
             None => {

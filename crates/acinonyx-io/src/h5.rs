@@ -3,12 +3,13 @@
 
 use std::path::Path;
 
-use hdf5_reader::{Datatype, Hdf5File};
+use hdf5_reader::{Datatype, Hdf5File, OpenOptions};
 use serde_pickle::Value;
 
 use crate::csv_formats::{layout_columns, HeaderLevel, Layout};
 use crate::detections::{Assembler, Detections2d, Point2};
 use crate::error::{IoError, Result};
+use crate::limits::PixelBounds;
 
 /// The key DeepLabCut uses.
 const DLC_KEY: &str = "df_with_missing";
@@ -17,11 +18,40 @@ const DLC_KEY: &str = "df_with_missing";
 /// documentation.
 pub fn read_dlc_h5(path: impl AsRef<Path>) -> Result<Detections2d> {
     let path = path.as_ref();
-    let bytes = std::fs::read(path).map_err(|e| IoError::io(path, e))?;
+    parse_dlc_h5(path, crate::csv_formats::read_bytes(path)?, None)
+}
+
+/// How many times its own size a file's decoded datasets may be: uncompressed data cannot exceed the file,
+/// and DeepLabCut writes its tables uncompressed; the margin admits compressed ones.
+pub const MAX_DECODED_FACTOR: u64 = 16;
+
+/// The most bytes one decoded read (a dataset, a chunk, an attribute) of a file of `n_bytes` may allocate:
+/// [`MAX_DECODED_FACTOR`] × its size, and at least 64 KiB.
+pub fn decoded_limit(n_bytes: u64) -> u64 {
+    n_bytes.saturating_mul(MAX_DECODED_FACTOR).max(64 * 1024)
+}
+
+/// [`read_dlc_h5`] of a file's bytes (`path` names it in errors); points must lie within
+/// [`PixelBounds::for_image`] of `image_size`. Every size the file declares (dimensions, chunk sizes, string
+/// lengths, object headers) is held to [`decoded_limit`] of the file's real size before anything is allocated
+/// for it.
+pub fn parse_dlc_h5(
+    path: &Path,
+    bytes: Vec<u8>,
+    image_size: Option<[u32; 2]>,
+) -> Result<Detections2d> {
+    let bounds = PixelBounds::for_image(image_size);
     let h5err =
         |object: &str, e: hdf5_reader::error::Error| IoError::hdf5(path, object, e.to_string());
     let n_bytes = bytes.len() as u64;
-    let file = Hdf5File::from_vec(bytes).map_err(|e| h5err("/", e))?;
+    let limit = decoded_limit(n_bytes);
+    let limit_usize = usize::try_from(limit).unwrap_or(usize::MAX);
+    let options = OpenOptions::default()
+        .with_max_read_bytes(limit_usize)
+        .with_max_chunk_bytes(limit_usize)
+        .with_max_object_header_bytes(usize::try_from(n_bytes).unwrap_or(usize::MAX))
+        .with_chunk_cache_bytes(0);
+    let file = Hdf5File::from_vec_with_options(bytes, options).map_err(|e| h5err("/", e))?;
     // A truncated file can still parse when only unused tail data (e.g. PyTables indexes) is lost.
     let sb = file.superblock();
     let declared = sb.base_address.saturating_add(sb.eof_address);
@@ -63,7 +93,7 @@ pub fn read_dlc_h5(path: impl AsRef<Path>) -> Result<Detections2d> {
     let attr_path = |name: &str| format!("{gpath}@{name}");
     match attr_str("pandas_type").as_deref() {
         Some("frame_table") => {}
-        Some("frame") => return read_fixed(path, &group, &gpath),
+        Some("frame") => return read_fixed(path, &group, &gpath, n_bytes, &bounds),
         other => {
             return Err(IoError::hdf5(
                 path,
@@ -150,6 +180,18 @@ pub fn read_dlc_h5(path: impl AsRef<Path>) -> Result<Detections2d> {
             "compound fields exceed the row size",
         ));
     }
+    let shape = table.shape().to_vec();
+    let declared_rows = match shape.as_slice() {
+        [n] => *n,
+        other => {
+            return Err(IoError::hdf5(
+                path,
+                &tpath,
+                format!("expected a 1-D table, found shape {other:?}"),
+            ))
+        }
+    };
+    check_declared(path, &tpath, declared_rows, row_size as u64, limit, n_bytes)?;
     let data = table.read_native_bytes().map_err(|e| h5err(&tpath, e))?;
     if row_size == 0 || data.len() % row_size != 0 {
         return Err(IoError::hdf5(
@@ -173,7 +215,7 @@ pub fn read_dlc_h5(path: impl AsRef<Path>) -> Result<Detections2d> {
         b.copy_from_slice(&row[idx..idx + 8]);
         let frame = i64::from_ne_bytes(b);
         let value = |c: usize| f64_at(row, vals + 8 * c);
-        let cells = row_cells(path, &tpath, r, frame, &names, &cols, &value)?;
+        let cells = row_cells(path, &tpath, r, frame, &names, &cols, &value, &bounds)?;
         asm.push_row(frame, r as u64, cells);
     }
     asm.finish(path.to_path_buf(), names, |f, r1, r2| {
@@ -185,7 +227,32 @@ pub fn read_dlc_h5(path: impl AsRef<Path>) -> Result<Detections2d> {
     })
 }
 
+/// Refuses a dataset that declares `rows` rows of `row_bytes` each when that is more than `limit` bytes, before
+/// anything is allocated for it.
+fn check_declared(
+    path: &Path,
+    object: &str,
+    rows: u64,
+    row_bytes: u64,
+    limit: u64,
+    n_bytes: u64,
+) -> Result<()> {
+    let bytes = rows.saturating_mul(row_bytes);
+    if bytes > limit {
+        return Err(IoError::hdf5(
+            path,
+            object,
+            format!(
+                "declares {rows} elements of {row_bytes} bytes ({bytes} bytes), more than a file of {n_bytes} bytes can hold \
+                 (at most {MAX_DECODED_FACTOR} × its size decoded): the file is corrupt"
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Converts one table row (`value(c)` = column c) into points: NaN = missing, other non-finite = error.
+#[allow(clippy::too_many_arguments)]
 fn row_cells(
     path: &Path,
     object: &str,
@@ -194,7 +261,15 @@ fn row_cells(
     names: &[String],
     cols: &[(usize, usize, Option<usize>)],
     value: &dyn Fn(usize) -> f64,
+    bounds: &PixelBounds,
 ) -> Result<Vec<Option<Point2>>> {
+    if frame < 0 {
+        return Err(IoError::hdf5(
+            path,
+            object,
+            format!("row {r}: negative frame number {frame} (video frames count from 0)"),
+        ));
+    }
     let mut cells = Vec::with_capacity(names.len());
     for (name, &(xc, yc, lc)) in names.iter().zip(cols) {
         let at = |what: &str| format!("row {r} (frame {frame}), {name}/{what}");
@@ -227,6 +302,13 @@ fn row_cells(
             }
         }
         cells.push(match (x, y) {
+            (Some(x), Some(y)) if bounds.check(x, y).is_some() => {
+                return Err(IoError::hdf5(
+                    path,
+                    object,
+                    format!("{}: {}", at("x/y"), bounds.check(x, y).unwrap_or_default()),
+                ))
+            }
             (Some(x), Some(y)) => Some(Point2 {
                 x,
                 y,
@@ -271,12 +353,24 @@ fn layout_from_labels(path: &Path, object: &str, labels: &[Vec<String>]) -> Resu
 
 /// pandas "fixed" format: `axis1` (index), `block0_values` (rows × columns), column labels from
 /// `block0_items_level<i>` / `block0_items_label<i>` (MultiIndex levels and codes).
-fn read_fixed(path: &Path, group: &hdf5_reader::group::Group, gpath: &str) -> Result<Detections2d> {
+fn read_fixed(
+    path: &Path,
+    group: &hdf5_reader::group::Group,
+    gpath: &str,
+    n_bytes: u64,
+    bounds: &PixelBounds,
+) -> Result<Detections2d> {
+    let limit = decoded_limit(n_bytes);
     let obj = |name: &str| format!("{gpath}/{name}");
+    // Every dataset's declared size is checked before it is read.
     let dataset = |name: &str| {
-        group
+        let ds = group
             .dataset(name)
-            .map_err(|e| IoError::hdf5(path, obj(name), e.to_string()))
+            .map_err(|e| IoError::hdf5(path, obj(name), e.to_string()))?;
+        let n = ds.num_elements().unwrap_or(u64::MAX);
+        let size = ds.raw_element_size().map_or(u64::MAX, |s| s as u64);
+        check_declared(path, &obj(name), n, size, limit, n_bytes)?;
+        Ok::<_, IoError>(ds)
     };
     let attrs = group
         .attributes()
@@ -353,6 +447,14 @@ fn read_fixed(path: &Path, group: &hdf5_reader::group::Group, gpath: &str) -> Re
             ),
         ));
     }
+    check_declared(
+        path,
+        &vpath,
+        shape[0],
+        shape[1].saturating_mul(8),
+        limit,
+        n_bytes,
+    )?;
     let data: Vec<f64> = values
         .read_array::<f64>()
         .map_err(|e| IoError::hdf5(path, &vpath, e.to_string()))?
@@ -367,7 +469,7 @@ fn read_fixed(path: &Path, group: &hdf5_reader::group::Group, gpath: &str) -> Re
     }
     let mut asm = Assembler::new(names.len());
     for (r, (&frame, row)) in index.iter().zip(data.chunks_exact(n_cols)).enumerate() {
-        let cells = row_cells(path, &vpath, r, frame, &names, &cols, &|c| row[c])?;
+        let cells = row_cells(path, &vpath, r, frame, &names, &cols, &|c| row[c], bounds)?;
         asm.push_row(frame, r as u64, cells);
     }
     asm.finish(path.to_path_buf(), names, |f, r1, r2| {

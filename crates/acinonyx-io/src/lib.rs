@@ -39,25 +39,34 @@
 //!
 //! **Trial folder** ([`load_trial`]): optional `metadata.json` ([`TrialMetadata`]), 2D files in `dlc/` (one per
 //! camera; `.h5` preferred over a `.csv` of the same stem unless [`TrialOptions::prefer`] says otherwise) or
-//! `points2d/cam<k>.csv`, and the scene. `cam<k>` is scene camera `k − 1`.
+//! `points2d/<camera>.csv`, and the scene. metadata.json's `cameras` list, when given, names the scene's cameras
+//! in order and the files are matched to it by name; without it `cam<k>` is scene camera `k − 1`.
+//!
+//! **Text and limits.** Every text file may be UTF-8 with or without a byte-order mark, with any line endings
+//! (LF, CRLF, lone CR, mixed): errors give the physical line. Frame numbers are stored sparsely (only the rows
+//! present) and must not be negative; [`Trial::reconstruction_frames`] bounds the consecutive frames a
+//! reconstruction spans by the frames present ([`MAX_FRAME_GAP`]). Numbers outside physical sense are errors at
+//! read time ([`PixelBounds`], [`MAX_TRANSLATION_M`], …); an HDF5 file's declared sizes are held to
+//! [`decoded_limit`] of its real size before anything is allocated. The `parse_*` functions read from bytes.
 mod csv_formats;
 mod detections;
 mod error;
 mod h5;
+mod limits;
 mod scene;
 mod trial;
 
-pub use csv_formats::{read_dlc_csv, read_points_csv};
+pub use csv_formats::{parse_dlc_csv, parse_points_csv, read_dlc_csv, read_points_csv};
 pub use detections::{Detections2d, MarkerTrack, Point2};
 pub use error::{IoError, Result};
-pub use h5::read_dlc_h5;
-pub use scene::{find_scene, read_scene, Scene, SceneCamera, ROTATION_TOL};
+pub use h5::{decoded_limit, parse_dlc_h5, read_dlc_h5, MAX_DECODED_FACTOR};
+pub use limits::*;
+pub use scene::{find_scene, parse_scene, read_scene, Scene, SceneCamera, ROTATION_TOL};
 pub use trial::{
-    cut_trial, frame_range, load_trial, read_metadata, DlcPreference, Trial, TrialMetadata,
-    TrialOptions,
+    cut_trial, frame_range, load_trial, parse_metadata, read_metadata, DlcPreference, Trial,
+    TrialMetadata, TrialOptions,
 };
 
-use std::io::Read;
 use std::path::Path;
 
 /// HDF5 file signature.
@@ -66,19 +75,34 @@ const HDF5_MAGIC: &[u8; 8] = b"\x89HDF\r\n\x1a\n";
 /// Reads a 2D detections file of any supported format: `.h5`/`.hdf5` → [`read_dlc_h5`]; `.csv` → [`read_dlc_csv`]
 /// if the first cell is `scorer`, else [`read_points_csv`]; other extensions are sniffed by content.
 pub fn read_detections(path: impl AsRef<Path>) -> Result<Detections2d> {
+    read_detections_in(path, None)
+}
+
+/// [`read_detections`] with the points held to [`PixelBounds::for_image`] of `image_size`.
+pub fn read_detections_in(
+    path: impl AsRef<Path>,
+    image_size: Option<[u32; 2]>,
+) -> Result<Detections2d> {
     let path = path.as_ref();
-    let mut head = Vec::with_capacity(64);
-    std::fs::File::open(path)
-        .and_then(|f| f.take(64).read_to_end(&mut head))
-        .map_err(|e| IoError::io(path, e))?;
+    let bytes = csv_formats::read_bytes(path)?;
+    parse_detections(path, bytes, image_size)
+}
+
+/// [`read_detections_in`] of a file's bytes (`path` names it in errors and gives the extension).
+pub fn parse_detections(
+    path: &Path,
+    bytes: Vec<u8>,
+    image_size: Option<[u32; 2]>,
+) -> Result<Detections2d> {
     let ext = path
         .extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase())
         .unwrap_or_default();
-    if matches!(ext.as_str(), "h5" | "hdf5" | "hdf") || head.starts_with(HDF5_MAGIC) {
-        return read_dlc_h5(path);
+    if matches!(ext.as_str(), "h5" | "hdf5" | "hdf") || bytes.starts_with(HDF5_MAGIC) {
+        return parse_dlc_h5(path, bytes, image_size);
     }
-    let text = String::from_utf8_lossy(&head);
+    let head = &bytes[..bytes.len().min(64)];
+    let text = String::from_utf8_lossy(head);
     let first = text
         .trim_start_matches('\u{feff}')
         .split([',', '\n', '\r'])
@@ -88,9 +112,9 @@ pub fn read_detections(path: impl AsRef<Path>) -> Result<Detections2d> {
         .trim_matches('"')
         .to_ascii_lowercase();
     if first == "scorer" {
-        read_dlc_csv(path)
+        parse_dlc_csv(path, &bytes, image_size)
     } else if ext == "csv" || first == "frame" {
-        read_points_csv(path)
+        parse_points_csv(path, &bytes, image_size)
     } else {
         Err(IoError::trial(
             path,

@@ -5,6 +5,10 @@ use std::path::{Path, PathBuf};
 use serde_json::Value;
 
 use crate::error::{IoError, Result};
+use crate::limits::{
+    fmt_num, IMAGE_FACTOR, MAX_DISTORTION, MAX_FOCAL_FACTOR, MAX_IMAGE_SIDE, MAX_TRANSLATION_M,
+    MIN_FOCAL_FACTOR,
+};
 
 /// Tolerance on ‖RRᵀ − I‖ (max abs entry) and |det R − 1|.
 pub const ROTATION_TOL: f64 = 1e-6;
@@ -33,23 +37,45 @@ pub struct Scene {
     pub cameras: Vec<SceneCamera>,
 }
 
-/// Parses a JSON file into a value; syntax errors report line and column.
+/// Parses a JSON file into a value (UTF-8, with or without a byte-order mark); syntax errors report the
+/// physical line and column.
 pub(crate) fn read_json(path: &Path) -> Result<Value> {
-    let text = std::fs::read_to_string(path).map_err(|e| IoError::io(path, e))?;
-    serde_json::from_str(&text).map_err(|e| {
+    let text = acinonyx_text::read_text(path).map_err(|e| text_error(path, e))?;
+    parse_json(path, &text)
+}
+
+/// A text-reading error as an [`IoError`].
+pub(crate) fn text_error(path: &Path, e: acinonyx_text::TextError) -> IoError {
+    match e {
+        acinonyx_text::TextError::Io { source, .. } => IoError::io(path, source),
+        acinonyx_text::TextError::Utf8 { line, .. } => IoError::field(
+            path,
+            "<document>",
+            format!("line {line}: invalid UTF-8 (expected UTF-8 text)"),
+        ),
+        acinonyx_text::TextError::NotAFile { .. } => {
+            IoError::trial(path, "is not a file (a folder?): expected a JSON file")
+        }
+    }
+}
+
+/// Parses JSON text (a leading byte-order mark is ignored); `path` names the file in errors.
+pub(crate) fn parse_json(path: &Path, text: &str) -> Result<Value> {
+    let text = text.strip_prefix(acinonyx_text::BOM).unwrap_or(text);
+    serde_json::from_str(text).map_err(|e| {
         let hint = if text.contains("NaN") || text.contains("Infinity") {
             " (NaN/Infinity are not valid JSON numbers)"
         } else {
             ""
         };
+        let index = acinonyx_text::LineIndex::new(text.as_bytes());
+        let (line, column) = acinonyx_text::json_line(text, &index, e.line(), e.column());
+        let what = e.to_string();
+        let what = what.split(" at line ").next().unwrap_or(&what);
         IoError::field(
             path,
             "<document>",
-            format!(
-                "invalid JSON at line {}, column {}: {e}{hint}",
-                e.line(),
-                e.column()
-            ),
+            format!("invalid JSON at line {line}, column {column}: {what}{hint}"),
         )
     })
 }
@@ -123,8 +149,11 @@ impl Json<'_> {
 
     pub(crate) fn positive_u32(&self, v: &Value, field: &str) -> Result<u32> {
         match v.as_u64() {
-            Some(n) if n > 0 && n <= u32::MAX as u64 => Ok(n as u32),
-            _ => Err(self.err(field, format!("expected a positive integer, found {v}"))),
+            Some(n) if n > 0 && n <= MAX_IMAGE_SIDE as u64 => Ok(n as u32),
+            _ => Err(self.err(
+                field,
+                format!("expected a positive integer of at most {MAX_IMAGE_SIDE} px, found {v}"),
+            )),
         }
     }
 
@@ -160,6 +189,15 @@ pub(crate) fn kind(v: &Value) -> &'static str {
 pub fn read_scene(path: impl AsRef<Path>) -> Result<Scene> {
     let path = path.as_ref();
     let doc = read_json(path)?;
+    scene_from_json(path, doc)
+}
+
+/// [`read_scene`] of a file's text (`path` names it in errors).
+pub fn parse_scene(path: &Path, text: &str) -> Result<Scene> {
+    scene_from_json(path, parse_json(path, text)?)
+}
+
+fn scene_from_json(path: &Path, doc: Value) -> Result<Scene> {
     let j = Json { path };
     let obj = doc.as_object().ok_or_else(|| {
         j.err(
@@ -196,6 +234,33 @@ pub fn read_scene(path: impl AsRef<Path>) -> Result<Scene> {
                 ),
             ));
         }
+        let side = resolution[0].max(resolution[1]) as f64;
+        let (f_lo, f_hi) = (MIN_FOCAL_FACTOR * side, MAX_FOCAL_FACTOR * side);
+        if !(k[0][0] >= f_lo && k[0][0] <= f_hi && k[1][1] >= f_lo && k[1][1] <= f_hi) {
+            return Err(j.err(
+                &f,
+                format!(
+                    "focal lengths fx={}, fy={} px outside [{f_lo}, {f_hi}] ({MIN_FOCAL_FACTOR}–{MAX_FOCAL_FACTOR} × the image's larger side)",
+                    fmt_num(k[0][0]),
+                    fmt_num(k[1][1])
+                ),
+            ));
+        }
+        let [w, h] = resolution.map(|v| v as f64);
+        if k[0][2].abs() > IMAGE_FACTOR * w
+            || k[1][2].abs() > IMAGE_FACTOR * h
+            || k[0][1].abs() > IMAGE_FACTOR * side
+        {
+            return Err(j.err(
+                &f,
+                format!(
+                    "principal point ({}, {}) or skew {} lies far outside the image (at most {IMAGE_FACTOR} × the image size)",
+                    fmt_num(k[0][2]),
+                    fmt_num(k[1][2]),
+                    fmt_num(k[0][1])
+                ),
+            ));
+        }
         let off = [k[1][0], k[2][0], k[2][1], k[2][2] - 1.0];
         if off.iter().any(|v| v.abs() > 1e-9) {
             return Err(j.err(
@@ -214,6 +279,15 @@ pub fn read_scene(path: impl AsRef<Path>) -> Result<Scene> {
                 ),
             ));
         }
+        if let Some(c) = d.iter().find(|c| c.abs() > MAX_DISTORTION) {
+            return Err(j.err(
+                &f,
+                format!(
+                    "distortion coefficient {} outside ±{MAX_DISTORTION}",
+                    fmt_num(*c)
+                ),
+            ));
+        }
         let (v, f) = field("r")?;
         let r = j.matrix3(v, &f)?;
         check_rotation(&r).map_err(|m| j.err(&f, m))?;
@@ -222,6 +296,15 @@ pub fn read_scene(path: impl AsRef<Path>) -> Result<Scene> {
         let t: [f64; 3] = t
             .try_into()
             .map_err(|t: Vec<f64>| j.err(&f, format!("expected 3 elements, found {}", t.len())))?;
+        if let Some(c) = t.iter().find(|c| c.abs() > MAX_TRANSLATION_M) {
+            return Err(j.err(
+                &f,
+                format!(
+                    "translation component {} m: the camera would be more than {MAX_TRANSLATION_M} m from the world origin",
+                    fmt_num(*c)
+                ),
+            ));
+        }
         cameras.push(SceneCamera { k, d, r, t });
     }
     Ok(Scene {

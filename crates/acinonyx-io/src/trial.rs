@@ -7,7 +7,8 @@ use serde_json::Value;
 
 use crate::detections::Detections2d;
 use crate::error::{IoError, Result};
-use crate::scene::{find_scene, kind, read_json, read_scene, Json, Scene, SceneCamera};
+use crate::limits::{MAX_FPS, MAX_FRAME_GAP, MAX_HEIGHT_M};
+use crate::scene::{find_scene, kind, parse_json, read_json, read_scene, Json, Scene, SceneCamera};
 
 /// `metadata.json` of a trial. Every field is optional; unknown fields are kept in `extra`.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -28,7 +29,9 @@ pub struct TrialMetadata {
     pub animal: Option<String>,
     /// Skeleton name, e.g. `acinoset`, `cheetah-24`.
     pub skeleton: Option<String>,
-    /// Cameras of the trial, e.g. `["cam1", …]`; each must have a detections file.
+    /// The scene's cameras in order, by name, e.g. `["cam1", "cam2", "cam3", "cam6"]`: detections files and
+    /// requested cameras are matched by these names; each listed camera must have a detections file unless
+    /// the cameras to use are chosen ([`TrialOptions::cameras`]).
     pub cameras: Option<Vec<String>>,
     /// Camera used for monocular estimation; must be in `cameras` if both are given.
     pub monocular_camera: Option<String>,
@@ -46,7 +49,7 @@ impl TrialMetadata {
         let start = self.start_frame?;
         match (self.end_frame, self.n_frames) {
             (Some(end), _) => Some((start, end)),
-            (None, Some(n)) => Some((start, start + n as i64 - 1)),
+            (None, Some(n)) => Some((start, start.checked_add(i64::try_from(n).ok()? - 1)?)),
             _ => None,
         }
     }
@@ -55,7 +58,15 @@ impl TrialMetadata {
 /// Reads and validates a trial's `metadata.json` (field errors name the field).
 pub fn read_metadata(path: impl AsRef<Path>) -> Result<TrialMetadata> {
     let path = path.as_ref();
-    let doc = read_json(path)?;
+    metadata_from_json(path, read_json(path)?)
+}
+
+/// [`read_metadata`] of a file's text (`path` names it in errors).
+pub fn parse_metadata(path: &Path, text: &str) -> Result<TrialMetadata> {
+    metadata_from_json(path, parse_json(path, text)?)
+}
+
+fn metadata_from_json(path: &Path, doc: Value) -> Result<TrialMetadata> {
     let j = Json { path };
     let Value::Object(obj) = doc else {
         return Err(j.err(
@@ -73,6 +84,16 @@ pub fn read_metadata(path: impl AsRef<Path>) -> Result<TrialMetadata> {
         v.as_i64()
             .ok_or_else(|| j.err(f, format!("expected an integer, found {v}")))
     };
+    let frame = |v: &Value, f: &str| -> Result<i64> {
+        let n = int(v, f)?;
+        if n < 0 {
+            return Err(j.err(
+                f,
+                format!("negative frame number {n} (video frames count from 0)"),
+            ));
+        }
+        Ok(n)
+    };
     for (key, v) in &obj {
         let f = key.as_str();
         match f {
@@ -83,13 +104,16 @@ pub fn read_metadata(path: impl AsRef<Path>) -> Result<TrialMetadata> {
             "monocular_camera" => m.monocular_camera = Some(string(v, f)?),
             "fps" => {
                 let fps = j.number(v, f)?;
-                if fps <= 0.0 {
-                    return Err(j.err(f, format!("must be positive, found {fps}")));
+                if !(fps > 0.0 && fps <= MAX_FPS) {
+                    return Err(j.err(
+                        f,
+                        format!("must be positive and at most {MAX_FPS} Hz, found {fps}"),
+                    ));
                 }
                 m.fps = Some(fps);
             }
-            "start_frame" => m.start_frame = Some(int(v, f)?),
-            "end_frame" => m.end_frame = Some(int(v, f)?),
+            "start_frame" => m.start_frame = Some(frame(v, f)?),
+            "end_frame" => m.end_frame = Some(frame(v, f)?),
             "n_frames" => {
                 let n = int(v, f)?;
                 if n < 1 {
@@ -114,7 +138,13 @@ pub fn read_metadata(path: impl AsRef<Path>) -> Result<TrialMetadata> {
                 m.cameras = Some(names);
             }
             "image_size" => m.image_size = Some(j.size2(v, f)?),
-            "ground_plane_height" => m.ground_plane_height = Some(j.number(v, f)?),
+            "ground_plane_height" => {
+                let h = j.number(v, f)?;
+                if h.abs() > MAX_HEIGHT_M {
+                    return Err(j.err(f, format!("{h} m is outside ±{MAX_HEIGHT_M} m")));
+                }
+                m.ground_plane_height = Some(h);
+            }
             _ => {
                 m.extra.insert(key.clone(), v.clone());
             }
@@ -128,15 +158,24 @@ pub fn read_metadata(path: impl AsRef<Path>) -> Result<TrialMetadata> {
             ));
         }
         if let Some(n) = m.n_frames {
-            if (e - s + 1) as u64 != n as u64 {
+            let span = e as i128 - s as i128 + 1;
+            if span != n as i128 {
                 return Err(j.err(
                     "n_frames",
-                    format!(
-                        "n_frames {n} disagrees with end_frame − start_frame + 1 = {}",
-                        e - s + 1
-                    ),
+                    format!("n_frames {n} disagrees with end_frame − start_frame + 1 = {span}"),
                 ));
             }
+        }
+    }
+    if let (Some(s), Some(n)) = (m.start_frame, m.n_frames) {
+        if (s as i128) + (n as i128) - 1 > i64::MAX as i128 {
+            return Err(j.err(
+                "n_frames",
+                format!(
+                    "start_frame {s} + n_frames {n} − 1 is beyond the largest frame number {}",
+                    i64::MAX
+                ),
+            ));
         }
     }
     if let (Some(mono), Some(cams)) = (&m.monocular_camera, &m.cameras) {
@@ -165,7 +204,7 @@ pub enum DlcPreference {
 pub struct TrialOptions {
     /// Use this scene file instead of the [`find_scene`] lookup.
     pub scene: Option<PathBuf>,
-    /// Use these cameras (names `cam<k>`) instead of `metadata.cameras` / all found.
+    /// Use these cameras (by name: the metadata's `cameras` list, else `cam<k>`) instead of every camera.
     pub cameras: Option<Vec<String>>,
     /// h5 or csv when both exist.
     pub prefer: DlcPreference,
@@ -202,6 +241,69 @@ impl Trial {
     /// The trial restricted to frames `[start, end]` (inclusive); error if no camera has a detected point there.
     pub fn cut(&self, start: i64, end: i64) -> Result<Trial> {
         cut_trial(self, start, end)
+    }
+
+    /// The consecutive frames a reconstruction spans, `(first, last)` inclusive: `start`/`end` (either may be
+    /// `None`: the data's first/last frame) clamped to the frames present, then narrowed to the first and last
+    /// frame that has a row in some camera. Error if nothing is left, or if more than [`MAX_FRAME_GAP`] frames
+    /// in a row have no row in any camera (the error names the two frames around the gap). Memory and time are
+    /// bounded by the frames present: at most `MAX_FRAME_GAP + 1` frames per frame present.
+    pub fn reconstruction_frames(
+        &self,
+        start: Option<i64>,
+        end: Option<i64>,
+    ) -> Result<(i64, i64)> {
+        let (a, b) = self.frame_range();
+        let s = start.unwrap_or(a).max(a);
+        let e = end.unwrap_or(b).min(b);
+        if s > e {
+            return Err(IoError::trial(
+                &self.dir,
+                format!(
+                    "no frames to reconstruct in [{}, {}]: the data has frames {a}..={b}",
+                    start.map_or(a.to_string(), |v| v.to_string()),
+                    end.map_or(b.to_string(), |v| v.to_string()),
+                ),
+            ));
+        }
+        let present = self.frames_present(s, e);
+        let (Some(&first), Some(&last)) = (present.first(), present.last()) else {
+            return Err(IoError::trial(
+                &self.dir,
+                format!("no frames to reconstruct in [{s}, {e}]: no camera has a row there"),
+            ));
+        };
+        for w in present.windows(2) {
+            let missing = w[1] - w[0] - 1;
+            if missing > MAX_FRAME_GAP {
+                return Err(IoError::trial(
+                    &self.dir,
+                    format!(
+                        "frames {} and {} are {missing} frames apart with no data between them (at most {MAX_FRAME_GAP} \
+                         in a row): a stray frame number? Reconstruct the frames on one side with --start/--end \
+                         (the data has frames {a}..={b})",
+                        w[0], w[1]
+                    ),
+                ));
+            }
+        }
+        Ok((first, last))
+    }
+
+    /// The frames in `[start, end]` that have a row in some camera, ascending, each once.
+    pub fn frames_present(&self, start: i64, end: i64) -> Vec<i64> {
+        let mut v: Vec<i64> = self
+            .detections
+            .iter()
+            .flat_map(|d| {
+                let lo = d.frames.partition_point(|&f| f < start);
+                let hi = d.frames.partition_point(|&f| f <= end).max(lo);
+                d.frames[lo..hi].iter().copied()
+            })
+            .collect();
+        v.sort_unstable();
+        v.dedup();
+        v
     }
 }
 
@@ -266,8 +368,21 @@ fn camera_number(stem: &str) -> Option<usize> {
     digits.parse().ok().filter(|&k| k >= 1)
 }
 
-/// The per-camera 2D files of a trial: `(camera number, file)`, sorted by camera number.
-fn detection_files(dir: &Path, prefer: DlcPreference) -> Result<Vec<(usize, PathBuf)>> {
+/// Whether a file stem belongs to camera `name`: the stem is the name, or starts with it and does not go on
+/// with a digit where the name ends in one (`cam1DLC_resnet50` is `cam1`, `cam10` is not).
+fn stem_matches(stem: &str, name: &str) -> bool {
+    match stem.strip_prefix(name) {
+        Some("") => true,
+        Some(rest) => {
+            !(name.ends_with(|c: char| c.is_ascii_digit())
+                && rest.starts_with(|c: char| c.is_ascii_digit()))
+        }
+        None => false,
+    }
+}
+
+/// The per-camera 2D files of a trial, `(stem, file)`, in natural order of the stems.
+fn detection_files(dir: &Path, prefer: DlcPreference) -> Result<Vec<(String, PathBuf)>> {
     let list = |sub: &Path, exts: &[&str]| -> Result<Vec<(String, String, PathBuf)>> {
         let rd = std::fs::read_dir(sub).map_err(|e| IoError::io(sub, e))?;
         let mut v = Vec::new();
@@ -318,6 +433,64 @@ fn detection_files(dir: &Path, prefer: DlcPreference) -> Result<Vec<(usize, Path
         return Err(IoError::trial(&sub, "no detection files (*.h5 / *.csv)"));
     }
     files.sort_by_key(|(stem, _)| natural_key(stem));
+    Ok(files)
+}
+
+/// One camera's detections file: the camera's name and its index in the scene.
+#[derive(Debug, Clone)]
+struct CameraFile {
+    name: String,
+    scene_index: usize,
+    path: PathBuf,
+}
+
+/// Names the files by the metadata's `cameras` list (the scene's cameras in order): each file belongs to the
+/// listed name its stem matches (the longest, see [`stem_matches`]); a file that matches none is an error.
+fn files_by_list(
+    dir: &Path,
+    files: Vec<(String, PathBuf)>,
+    list: &[String],
+) -> Result<Vec<CameraFile>> {
+    let mut out: Vec<CameraFile> = Vec::new();
+    for (stem, path) in files {
+        let Some((i, name)) = list
+            .iter()
+            .enumerate()
+            .filter(|(_, n)| stem_matches(&stem, n))
+            .max_by_key(|(_, n)| n.len())
+        else {
+            return Err(IoError::trial(
+                &path,
+                format!(
+                    "`{stem}` is none of the cameras that {} lists in `cameras` [{}]: name each detections file after its camera",
+                    dir.join("metadata.json").display(),
+                    list.join(", ")
+                ),
+            ));
+        };
+        if let Some(other) = out.iter().find(|c| c.scene_index == i) {
+            return Err(IoError::trial(
+                dir,
+                format!(
+                    "two files for {name}: {} and {}",
+                    other.path.display(),
+                    path.display()
+                ),
+            ));
+        }
+        out.push(CameraFile {
+            name: name.clone(),
+            scene_index: i,
+            path,
+        });
+    }
+    out.sort_by_key(|c| c.scene_index);
+    Ok(out)
+}
+
+/// Names the files without a list: `cam<k>` after the stem when every stem starts with `cam<k>`, else the
+/// i-th file in natural order is `cam<i>`; `cam<k>` is scene camera k − 1.
+fn files_by_number(dir: &Path, files: Vec<(String, PathBuf)>) -> Result<Vec<CameraFile>> {
     let numbers: Vec<Option<usize>> = files.iter().map(|(s, _)| camera_number(s)).collect();
     let named = numbers.iter().all(Option::is_some);
     let mut out: Vec<(usize, PathBuf)> = if named {
@@ -348,23 +521,37 @@ fn detection_files(dir: &Path, prefer: DlcPreference) -> Result<Vec<(usize, Path
             ));
         }
     }
-    Ok(out)
+    Ok(out
+        .into_iter()
+        .map(|(k, path)| CameraFile {
+            name: format!("cam{k}"),
+            scene_index: k - 1,
+            path,
+        })
+        .collect())
 }
 
-/// Reads the detections file of one camera, by extension and content (see [`crate::read_detections`]).
-fn read_camera(path: &Path) -> Result<Detections2d> {
-    crate::read_detections(path)
+/// Reads the detections file of one camera, by extension and content (see [`crate::read_detections`]), its
+/// points held to the image.
+fn read_camera(path: &Path, image_size: [u32; 2]) -> Result<Detections2d> {
+    crate::read_detections_in(path, Some(image_size))
 }
 
 /// Loads a trial folder: optional `metadata.json`, one 2D file per camera from `dlc/` (`.h5` preferred over a
-/// `.csv` of the same stem, see [`TrialOptions::prefer`]) or `points2d/cam<k>.csv`, and the scene (see
-/// [`find_scene`]). Cameras are named `cam<k>` after the file stem when every stem starts with `cam<k>`, else
-/// the i-th file in natural sort order is `cam<i>`; `cam<k>` is scene camera k − 1.
+/// `.csv` of the same stem, see [`TrialOptions::prefer`]) or `points2d/`, and the scene (see [`find_scene`]).
 ///
-/// Validation: listed cameras (options, else metadata) must have files; without a list the camera numbers
-/// must be contiguous from `cam1`; the scene must have every camera; `image_size` must equal the scene's
-/// resolution; each camera's frame range must overlap another camera's; the metadata frame range, if given,
-/// must overlap the data.
+/// Camera names: when metadata.json lists `cameras`, the list names the scene's cameras in order (a 4-camera
+/// scene listed as `cam1, cam2, cam3, cam6` has `cam6` as its fourth camera), each file belongs to the listed
+/// name its stem is, or starts with (`cam6DLC_resnet50….h5` is `cam6`), and a file named after no listed camera
+/// is an error. Without a list, cameras are named `cam<k>` after the file stem when every stem starts with
+/// `cam<k>`, else the i-th file in natural sort order is `cam<i>`; `cam<k>` is scene camera k − 1.
+/// [`TrialOptions::cameras`] picks cameras by those names.
+///
+/// Validation: the requested cameras (options, else the metadata list) must have files; without a list the
+/// camera numbers must be contiguous from `cam1`; the scene must have every camera (with a list: exactly the
+/// listed cameras); `image_size` must equal the scene's resolution; points must lie within
+/// [`crate::PixelBounds::for_image`]; each camera's frame range must overlap another camera's; the metadata frame
+/// range, if given, must overlap the data.
 pub fn load_trial(dir: impl AsRef<Path>, opts: &TrialOptions) -> Result<Trial> {
     let dir = dir.as_ref();
     if !dir.is_dir() {
@@ -373,51 +560,85 @@ pub fn load_trial(dir: impl AsRef<Path>, opts: &TrialOptions) -> Result<Trial> {
     let meta_path = dir.join("metadata.json");
     let metadata = if meta_path.is_file() {
         read_metadata(&meta_path)?
+    } else if meta_path.exists() {
+        return Err(IoError::trial(
+            &meta_path,
+            "is not a file (a folder?): expected the trial's metadata JSON",
+        ));
     } else {
         TrialMetadata::default()
     };
     let files = detection_files(dir, opts.prefer)?;
-    let found: Vec<String> = files.iter().map(|(k, _)| format!("cam{k}")).collect();
-    let requested = opts.cameras.as_ref().or(metadata.cameras.as_ref());
-    let selected: Vec<(usize, PathBuf)> = match requested {
-        Some(list) => {
-            let missing: Vec<&String> = list.iter().filter(|c| !found.contains(c)).collect();
+    let listed = metadata.cameras.as_deref();
+    let files = match listed {
+        Some(list) => files_by_list(dir, files, list)?,
+        None => files_by_number(dir, files)?,
+    };
+    let found: Vec<&str> = files.iter().map(|c| c.name.as_str()).collect();
+    let selected: Vec<CameraFile> = match &opts.cameras {
+        Some(req) => {
+            if req.is_empty() {
+                return Err(IoError::trial(dir, "no cameras requested (empty list)"));
+            }
+            if let Some((_, d)) = req.iter().enumerate().find(|(i, c)| req[..*i].contains(c)) {
+                return Err(IoError::trial(dir, format!("camera `{d}` requested twice")));
+            }
+            if let Some(list) = listed {
+                if let Some(c) = req.iter().find(|c| !list.contains(c)) {
+                    return Err(IoError::trial(
+                        dir,
+                        format!(
+                            "requested camera `{c}` is not in the `cameras` list of {} [{}]",
+                            meta_path.display(),
+                            list.join(", ")
+                        ),
+                    ));
+                }
+            }
+            let missing: Vec<&str> = req
+                .iter()
+                .map(String::as_str)
+                .filter(|c| !found.contains(c))
+                .collect();
             if !missing.is_empty() {
-                let src = if opts.cameras.is_some() {
-                    "requested"
-                } else {
-                    "listed in metadata.json"
-                };
                 return Err(IoError::trial(
                     dir,
                     format!(
-                        "camera file missing for {} ({src}); found: {}",
-                        missing
-                            .iter()
-                            .map(|s| s.as_str())
-                            .collect::<Vec<_>>()
-                            .join(", "),
+                        "no detections file for requested camera(s) {}; the files are for: {}",
+                        missing.join(", "),
                         found.join(", ")
                     ),
                 ));
             }
             files
                 .iter()
-                .filter(|(k, _)| list.contains(&format!("cam{k}")))
+                .filter(|c| req.contains(&c.name))
                 .cloned()
                 .collect()
         }
         None => {
-            let gaps: Vec<String> = (1..files.last().map_or(1, |f| f.0))
-                .filter(|k| !files.iter().any(|f| f.0 == *k))
-                .map(|k| format!("cam{k}"))
-                .collect();
-            if !gaps.is_empty() {
+            let missing: Vec<String> = match listed {
+                Some(list) => list
+                    .iter()
+                    .filter(|c| !found.contains(&c.as_str()))
+                    .cloned()
+                    .collect(),
+                None => (0..files.last().map_or(0, |f| f.scene_index))
+                    .filter(|k| !files.iter().any(|f| f.scene_index == *k))
+                    .map(|k| format!("cam{}", k + 1))
+                    .collect(),
+            };
+            if !missing.is_empty() {
+                let how = if listed.is_some() {
+                    "listed in metadata.json; pick the cameras to use with the cameras option"
+                } else {
+                    "list the cameras to use in metadata.json `cameras`"
+                };
                 return Err(IoError::trial(
                     dir,
                     format!(
-                        "camera file missing for {} (found: {}); list the cameras to use in metadata.json `cameras`",
-                        gaps.join(", "),
+                        "camera file missing for {} (found: {}); {how}",
+                        missing.join(", "),
                         found.join(", ")
                     ),
                 ));
@@ -426,22 +647,44 @@ pub fn load_trial(dir: impl AsRef<Path>, opts: &TrialOptions) -> Result<Trial> {
         }
     };
 
+    let n_wanted = match listed {
+        Some(list) => list.len(),
+        None => files.last().map_or(1, |f| f.scene_index + 1),
+    };
     let scene_path = match &opts.scene {
         Some(p) => p.clone(),
-        None => find_scene(dir, files.last().map(|f| f.0))?,
+        None => find_scene(dir, Some(n_wanted))?,
     };
     let scene = read_scene(&scene_path)?;
-    for (k, p) in &selected {
-        if *k > scene.cameras.len() {
+    match listed {
+        Some(list) if list.len() != scene.cameras.len() => {
             return Err(IoError::trial(
-                dir,
+                &meta_path,
                 format!(
-                    "scene {} has {} cameras, but there is a detections file for cam{k}: {}",
+                    "field `cameras` lists {} cameras [{}], but the scene {} has {}: the list names the scene's cameras in order",
+                    list.len(),
+                    list.join(", "),
                     scene_path.display(),
-                    scene.cameras.len(),
-                    p.display()
+                    scene.cameras.len()
                 ),
             ));
+        }
+        Some(_) => {}
+        None => {
+            for c in &selected {
+                if c.scene_index >= scene.cameras.len() {
+                    return Err(IoError::trial(
+                        dir,
+                        format!(
+                            "scene {} has {} cameras, but there is a detections file for {}: {}",
+                            scene_path.display(),
+                            scene.cameras.len(),
+                            c.name,
+                            c.path.display()
+                        ),
+                    ));
+                }
+            }
         }
     }
     if let Some(size) = metadata.image_size {
@@ -459,16 +702,16 @@ pub fn load_trial(dir: impl AsRef<Path>, opts: &TrialOptions) -> Result<Trial> {
 
     let detections = selected
         .iter()
-        .map(|(_, p)| read_camera(p))
+        .map(|c| read_camera(&c.path, scene.resolution))
         .collect::<Result<Vec<_>>>()?;
-    let cameras: Vec<String> = selected.iter().map(|(k, _)| format!("cam{k}")).collect();
+    let cameras: Vec<String> = selected.iter().map(|c| c.name.clone()).collect();
     check_overlap(dir, &cameras, &detections)?;
     let trial = Trial {
         dir: dir.to_path_buf(),
         metadata,
         scene,
         cameras,
-        scene_index: selected.iter().map(|(k, _)| k - 1).collect(),
+        scene_index: selected.iter().map(|c| c.scene_index).collect(),
         detections,
     };
     if let Some((s, e)) = trial.metadata.frame_range() {

@@ -570,11 +570,19 @@ fn load_trial_well_formed() {
     let t = trial_dir(
         d.path(),
         Some(
-            r#"{"fps": 120.0, "start_frame": 12, "n_frames": 5, "animal": "lily", "cameras": ["cam1", "cam3"],
+            r#"{"fps": 120.0, "start_frame": 12, "n_frames": 5, "animal": "lily", "cameras": ["cam1", "cam2", "cam3"],
                "monocular_camera": "cam3", "image_size": [1920, 1080], "cam_sync": [{"cam": 1, "offset": 0}]}"#,
         ),
     );
-    let trial = load_trial(&t, &TrialOptions::default()).unwrap();
+    assert_eq!(
+        load_trial(&t, &TrialOptions::default()).unwrap().cameras,
+        ["cam1", "cam2", "cam3"]
+    );
+    let pick = TrialOptions {
+        cameras: Some(vec!["cam3".into(), "cam1".into()]),
+        ..Default::default()
+    };
+    let trial = load_trial(&t, &pick).unwrap();
     assert_eq!(trial.cameras, ["cam1", "cam3"]);
     assert_eq!(trial.scene_index, [0, 2]);
     assert_eq!(trial.scene.cameras.len(), 3);
@@ -614,19 +622,23 @@ fn load_trial_well_formed() {
 #[test]
 fn load_trial_missing_camera() {
     let d = TempDir::new().unwrap();
-    let t = trial_dir(
-        d.path(),
-        Some(r#"{"cameras": ["cam1", "cam2", "cam4", "cam5"]}"#),
+    let t = trial_dir(d.path(), Some(r#"{"cameras": ["cam1", "cam2", "cam4"]}"#));
+    // cam3.csv belongs to no listed camera.
+    assert_err_mentions(
+        load_trial(&t, &TrialOptions::default()),
+        &["cam3.csv", "metadata.json", "[cam1, cam2, cam4]"],
     );
+    fs::remove_file(t.join("points2d/cam3.csv")).unwrap();
     assert_err_mentions(
         load_trial(&t, &TrialOptions::default()),
         &[
             "cat/run",
-            "camera file missing for cam4, cam5",
+            "camera file missing for cam4",
             "metadata.json",
-            "found: cam1, cam2, cam3",
+            "found: cam1, cam2",
         ],
     );
+    write(&t, "points2d/cam3.csv", &points_csv(10..=20, 3.0));
     // A gap in the numbering without a camera list.
     fs::remove_file(t.join("metadata.json")).unwrap();
     fs::remove_file(t.join("points2d/cam2.csv")).unwrap();

@@ -48,11 +48,8 @@ fn to_points_csv(d: &Detections2d) -> String {
 }
 
 fn detections() -> impl Strategy<Value = Detections2d> {
-    (
-        1usize..5,
-        prop::collection::btree_set(-1000i64..100_000, 1..12),
-    )
-        .prop_flat_map(|(n_bp, frames)| {
+    (1usize..5, prop::collection::btree_set(0i64..100_000, 1..12)).prop_flat_map(
+        |(n_bp, frames)| {
             let n_frames = frames.len();
             let point =
                 prop::option::of((-1e4f64..1e4, -1e4f64..1e4, prop::option::of(0f64..=1.0)))
@@ -64,7 +61,8 @@ fn detections() -> impl Strategy<Value = Detections2d> {
                 frames: frames.into_iter().collect(),
                 points,
             })
-        })
+        },
+    )
 }
 
 proptest! {
