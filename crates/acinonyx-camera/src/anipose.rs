@@ -15,10 +15,23 @@ fn fmt_err(msg: String) -> CameraError {
     CameraError::Format(msg)
 }
 
+/// Largest magnitude of any number in a calibration file (pixels, or translations in the file's unit, e.g.
+/// 1e7 mm = 10 km): beyond it a value is broken, not physical.
+pub const MAX_CALIBRATION_VALUE: f64 = 1e7;
+
 fn num(v: &Value, what: &str) -> Result<f64, CameraError> {
+    let bounded = |x: f64| {
+        if x.is_finite() && x.abs() > MAX_CALIBRATION_VALUE {
+            Err(fmt_err(format!(
+                "{what}: {x:e} is outside ±{MAX_CALIBRATION_VALUE:e} (not a physical value)"
+            )))
+        } else {
+            Ok(x)
+        }
+    };
     match v {
-        Value::Float(f) => Ok(*f),
-        Value::Integer(i) => Ok(*i as f64),
+        Value::Float(f) => bounded(*f),
+        Value::Integer(i) => bounded(*i as f64),
         other => Err(fmt_err(format!(
             "{what}: expected a number, got {}",
             other.type_str()
@@ -97,6 +110,7 @@ pub fn read_calibration_toml(
             "metres_per_unit must be finite and > 0, got {metres_per_unit}"
         )));
     }
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let table: Table = text
         .parse()
         .map_err(|e: toml::de::Error| fmt_err(format!("not valid TOML: {e}")))?;

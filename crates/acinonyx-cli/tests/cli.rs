@@ -470,3 +470,140 @@ fn meaningless_options_are_errors() {
         assert_nothing_written(&out);
     }
 }
+
+/// The demo's 6-camera trial as a 4-camera trial whose cameras are named `cam1, cam2, cam3, cam6` (metadata
+/// list, scene of 4 cameras, points2d files named after them).
+fn cam6_trial(root: &Path) -> PathBuf {
+    let demo_trial = PathBuf::from(trial_dir());
+    let t = root.join("cam6-trial");
+    std::fs::create_dir_all(t.join("points2d")).unwrap();
+    std::fs::create_dir_all(t.join("extrinsic_calib")).unwrap();
+    let keep = [(1, "cam1"), (2, "cam2"), (3, "cam3"), (6, "cam6")];
+    for (k, name) in keep {
+        std::fs::copy(
+            demo_trial.join(format!("points2d/cam{k}.csv")),
+            t.join(format!("points2d/{name}.csv")),
+        )
+        .unwrap();
+    }
+    let scene: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(demo_trial.join("extrinsic_calib/6_cam_scene_sba.json")).unwrap(),
+    )
+    .unwrap();
+    let mut four = scene.clone();
+    four["cameras"] = serde_json::Value::Array(
+        keep.iter()
+            .map(|(k, _)| scene["cameras"][k - 1].clone())
+            .collect(),
+    );
+    std::fs::write(
+        t.join("extrinsic_calib/4_cam_scene_sba.json"),
+        serde_json::to_string(&four).unwrap(),
+    )
+    .unwrap();
+    let mut meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(demo_trial.join("metadata.json")).unwrap())
+            .unwrap();
+    meta["cameras"] = serde_json::json!(["cam1", "cam2", "cam3", "cam6"]);
+    std::fs::write(t.join("metadata.json"), meta.to_string()).unwrap();
+    t
+}
+
+fn reconstruct_ok(trial: &Path, out: &Path, extra: &[&str]) -> String {
+    let mut args = vec![
+        "reconstruct",
+        trial.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--no-plots",
+    ];
+    args.extend_from_slice(extra);
+    let o = acinonyx(&args);
+    assert!(o.status.success(), "{args:?}: {}", text(&o).1);
+    std::fs::read_to_string(out.join("positions.csv")).unwrap()
+}
+
+#[test]
+fn cameras_named_cam1_cam2_cam3_cam6_reconstruct_multi_view_and_on_cam6() {
+    let dir = scratch("cam6");
+    let t = cam6_trial(&dir);
+    let demo_trial = PathBuf::from(trial_dir());
+    // Multi-view: the same as the 6-camera trial restricted to those four cameras (same scene cameras).
+    let four = reconstruct_ok(&t, &dir.join("multi"), &["--method", "tri"]);
+    let subset = reconstruct_ok(
+        &demo_trial,
+        &dir.join("multi-ref"),
+        &["--method", "tri", "--cameras", "cam1,cam2,cam3,cam6"],
+    );
+    assert_eq!(
+        four, subset,
+        "cam6 must be the fourth camera of the 4-camera scene"
+    );
+    let four = reconstruct_ok(&t, &dir.join("fte"), &["--max-iterations", "5"]);
+    let subset = reconstruct_ok(
+        &demo_trial,
+        &dir.join("fte-ref"),
+        &["--max-iterations", "5", "--cameras", "cam1,cam2,cam3,cam6"],
+    );
+    assert_eq!(four, subset);
+    // Monocular on cam6.
+    let mono = reconstruct_ok(
+        &t,
+        &dir.join("mono"),
+        &["--cameras", "cam6", "--max-iterations", "5"],
+    );
+    let mono_ref = reconstruct_ok(
+        &demo_trial,
+        &dir.join("mono-ref"),
+        &["--cameras", "cam6", "--max-iterations", "5"],
+    );
+    assert_eq!(mono, mono_ref);
+    assert!(!mono.contains("NaN"));
+    // A camera in no list.
+    let e = fails(&[
+        "reconstruct",
+        t.to_str().unwrap(),
+        "--out",
+        dir.join("bad").to_str().unwrap(),
+        "--cameras",
+        "cam4",
+    ]);
+    assert!(
+        e.contains("cam4") && e.contains("cam1, cam2, cam3, cam6"),
+        "{e}"
+    );
+}
+
+#[test]
+fn unknown_animal_in_metadata_names_the_field_and_the_known_animals() {
+    let dir = scratch("animal");
+    let t = dir.join("trial");
+    copy_dir(&PathBuf::from(trial_dir()), &t);
+    let mut meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(t.join("metadata.json")).unwrap()).unwrap();
+    meta["skeleton"] = serde_json::json!("cheetah-24");
+    meta["animal"] = serde_json::json!("lilly");
+    std::fs::write(t.join("metadata.json"), meta.to_string()).unwrap();
+    let out = dir.join("out");
+    let e = fails(&[
+        "reconstruct",
+        t.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    for f in ["metadata.json", "field `animal`", "lilly", "jules, phantom"] {
+        assert!(e.contains(f), "`{e}` lacks {f}");
+    }
+    meta["skeleton"] = serde_json::json!("cheetah-25");
+    meta["animal"] = serde_json::json!("jules");
+    std::fs::write(t.join("metadata.json"), meta.to_string()).unwrap();
+    let e = fails(&[
+        "reconstruct",
+        t.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    for f in ["metadata.json", "field `skeleton`", "cheetah-25"] {
+        assert!(e.contains(f), "`{e}` lacks {f}");
+    }
+}

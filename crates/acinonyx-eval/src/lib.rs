@@ -28,6 +28,6 @@ pub use error::{EvalError, Result};
 pub use metrics::{metrics, MarkerMetrics, Metrics, Trajectory, PCK_THRESHOLD_M};
 pub use paper::{method_means, read_paper_metrics, testset_trials, PaperMetrics};
 pub use read::{
-    read_output_dir, read_paper_json, read_positions_csv, read_states_csv, read_trajectory,
-    trial_info, ReadOptions, TrialInfo,
+    parse_states_csv, read_output_dir, read_paper_json, read_positions_csv, read_states_csv,
+    read_trajectory, trial_info, ReadOptions, TrialInfo, MAX_STATE,
 };

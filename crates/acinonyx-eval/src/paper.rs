@@ -2,7 +2,7 @@
 //! and the test set's trial folders: what the comparisons with the paper (the real-data tests, the
 //! ablation study, the benchmarks) read.
 
-use crate::read::{csv_err, csv_reader};
+use crate::read::read_table;
 use crate::{EvalError, Result};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -34,10 +34,23 @@ pub struct PaperMetrics {
 /// cve_mps,smoothness_mm,time_s`, columns in any order). A missing column, a field that is not a
 /// number or a non-finite number is an error naming the file and line.
 pub fn read_paper_metrics(path: &Path) -> Result<Vec<PaperMetrics>> {
-    let (mut r, _) = csv_reader(path)?;
+    let bytes = std::fs::read(path).map_err(|e| EvalError::Io {
+        path: path.to_path_buf(),
+        err: e,
+        hint: String::new(),
+    })?;
+    let (header, records) = read_table(path, &bytes)?;
+    let header = csv::StringRecord::from(header);
     let mut rows = vec![];
-    for rec in r.deserialize::<PaperMetrics>() {
-        let row = rec.map_err(|e| csv_err(path, e))?;
+    for rec in records {
+        let line = rec.line;
+        let row: PaperMetrics = csv::StringRecord::from(rec.fields)
+            .deserialize(Some(&header))
+            .map_err(|e| EvalError::Line {
+                path: path.to_path_buf(),
+                line,
+                msg: acinonyx_text::csv_message(&e),
+            })?;
         let numbers = [
             ("mpe_mm", row.mpe_mm),
             ("mpjpe_mm", row.mpjpe_mm),
@@ -48,7 +61,7 @@ pub fn read_paper_metrics(path: &Path) -> Result<Vec<PaperMetrics>> {
         if let Some((name, v)) = numbers.iter().find(|(_, v)| !v.is_finite()) {
             return Err(EvalError::Line {
                 path: path.to_path_buf(),
-                line: rows.len() as u64 + 2,
+                line,
                 msg: format!("column `{name}`: {v} is not a finite number"),
             });
         }

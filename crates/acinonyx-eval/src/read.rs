@@ -59,16 +59,38 @@ fn not_found() -> std::io::Error {
     std::io::Error::new(std::io::ErrorKind::NotFound, "no such file or directory")
 }
 
+/// Largest magnitude of a state coordinate or a marker position (m, rad, or their rates): beyond it a value
+/// is broken, not physical, and would overflow when squared.
+pub const MAX_STATE: f64 = 1e6;
+
 fn read_text(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|e| io_err(path, e, ""))
+    acinonyx_text::read_text(path).map_err(|e| match e {
+        acinonyx_text::TextError::Io { source, .. } => io_err(path, source, ""),
+        acinonyx_text::TextError::Utf8 { line, .. } => EvalError::Line {
+            path: path.to_path_buf(),
+            line,
+            msg: "invalid UTF-8 (expected UTF-8 text)".into(),
+        },
+        acinonyx_text::TextError::NotAFile { .. } => EvalError::File {
+            path: path.to_path_buf(),
+            msg: "not a file (a folder?)".into(),
+        },
+    })
 }
 
-fn json_err(path: &Path, e: serde_json::Error) -> EvalError {
-    EvalError::Line {
-        path: path.to_path_buf(),
-        line: e.line() as u64,
-        msg: e.to_string(),
-    }
+/// Parses JSON text, errors on the physical line.
+fn parse_json<T: serde::de::DeserializeOwned>(path: &Path, text: &str) -> Result<T> {
+    serde_json::from_str(text).map_err(|e| {
+        let index = acinonyx_text::LineIndex::new(text.as_bytes());
+        let (line, column) = acinonyx_text::json_line(text, &index, e.line(), e.column());
+        let what = e.to_string();
+        let what = what.split(" at line ").next().unwrap_or(&what).to_string();
+        EvalError::Line {
+            path: path.to_path_buf(),
+            line,
+            msg: format!("column {column}: {what}"),
+        }
+    })
 }
 
 fn field_err(path: &Path, field: impl Into<String>, msg: impl Into<String>) -> EvalError {
@@ -103,8 +125,7 @@ pub fn trial_info(path: &Path) -> Result<Option<TrialInfo>> {
 }
 
 fn read_metadata(path: &Path) -> Result<TrialInfo> {
-    let v: serde_json::Value =
-        serde_json::from_str(&read_text(path)?).map_err(|e| json_err(path, e))?;
+    let v: serde_json::Value = parse_json(path, &read_text(path)?)?;
     let animal = match v.get("animal") {
         None | Some(serde_json::Value::Null) => None,
         Some(a) => Some(
@@ -202,7 +223,7 @@ fn triple(path: &Path, field: &str, v: &[Option<f64>]) -> Result<[f64; 3]> {
 /// Reads the monocular paper's result JSON (`gt_multiview.json`, `paper_{default,data_driven,physics_based}.json`).
 pub fn read_paper_json(path: &Path, opts: &ReadOptions) -> Result<Trajectory> {
     let text = read_text(path)?;
-    let j: PaperJson = serde_json::from_str(&text).map_err(|e| json_err(path, e))?;
+    let j: PaperJson = parse_json(path, &text)?;
     let n = j.positions.len();
     if n == 0 {
         return Err(field_err(path, "positions", "no frames"));
@@ -346,7 +367,12 @@ fn number(path: &Path, line: u64, column: &str, s: &str) -> Result<Option<f64>> 
         return Ok(None);
     }
     match s.parse::<f64>() {
-        Ok(v) if v.is_finite() => Ok(Some(v)),
+        Ok(v) if v.is_finite() && v.abs() <= MAX_STATE => Ok(Some(v)),
+        Ok(v) if v.is_finite() => Err(EvalError::Line {
+            path: path.to_path_buf(),
+            line,
+            msg: format!("column `{column}`: {s} is outside ±{MAX_STATE:e} (not a physical value)"),
+        }),
         Ok(_) => Err(EvalError::Line {
             path: path.to_path_buf(),
             line,
@@ -357,39 +383,67 @@ fn number(path: &Path, line: u64, column: &str, s: &str) -> Result<Option<f64>> 
 }
 
 fn frame_number(path: &Path, line: u64, s: &str) -> Result<i64> {
-    s.trim().parse().map_err(|_| EvalError::Line {
+    let f: i64 = s.trim().parse().map_err(|_| EvalError::Line {
         path: path.to_path_buf(),
         line,
         msg: format!("column `frame`: {s:?} is not an integer video frame number"),
-    })
-}
-
-pub(crate) fn csv_reader(path: &Path) -> Result<(csv::Reader<std::fs::File>, Vec<String>)> {
-    let file = std::fs::File::open(path).map_err(|e| io_err(path, e, ""))?;
-    let mut r = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .from_reader(file);
-    let header = r
-        .headers()
-        .map_err(|e| csv_err(path, e))?
-        .iter()
-        .map(str::to_string)
-        .collect();
-    Ok((r, header))
-}
-
-pub(crate) fn csv_err(path: &Path, e: csv::Error) -> EvalError {
-    match e.position() {
-        Some(p) => EvalError::Line {
+    })?;
+    if f < 0 {
+        return Err(EvalError::Line {
             path: path.to_path_buf(),
-            line: p.line(),
-            msg: e.to_string(),
-        },
-        None => EvalError::File {
-            path: path.to_path_buf(),
-            msg: e.to_string(),
-        },
+            line,
+            msg: format!("column `frame`: negative frame number {f} (video frames count from 0)"),
+        });
     }
+    Ok(f)
+}
+
+/// A CSV file's header and rows, each row with its physical line; a row whose length differs from the
+/// header's is an error naming its line.
+pub(crate) fn read_table(
+    path: &Path,
+    bytes: &[u8],
+) -> Result<(Vec<String>, Vec<acinonyx_text::Record>)> {
+    let mut rows = Vec::new();
+    for r in acinonyx_text::CsvRecords::new(bytes) {
+        let r = r.map_err(|e| EvalError::Line {
+            path: path.to_path_buf(),
+            line: e.line,
+            msg: e.message,
+        })?;
+        rows.push(r);
+    }
+    if rows.is_empty() {
+        return Err(EvalError::File {
+            path: path.to_path_buf(),
+            msg: "empty file (expected a header line)".into(),
+        });
+    }
+    let header = rows.remove(0).fields;
+    for r in &rows {
+        if r.fields.len() != header.len() {
+            return Err(EvalError::Line {
+                path: path.to_path_buf(),
+                line: r.line,
+                msg: format!(
+                    "row has {} fields, the header has {}",
+                    r.fields.len(),
+                    header.len()
+                ),
+            });
+        }
+    }
+    Ok((header, rows))
+}
+
+fn read_bytes(path: &Path) -> Result<Vec<u8>> {
+    if path.is_dir() {
+        return Err(EvalError::File {
+            path: path.to_path_buf(),
+            msg: "not a file (a folder?)".into(),
+        });
+    }
+    std::fs::read(path).map_err(|e| io_err(path, e, ""))
 }
 
 fn column(path: &Path, header: &[String], name: &str, layout: &str) -> Result<usize> {
@@ -410,16 +464,15 @@ fn column(path: &Path, header: &[String], name: &str, layout: &str) -> Result<us
 /// some frame is missing there. No COM, no fps.
 pub fn read_positions_csv(path: &Path) -> Result<Trajectory> {
     const LAYOUT: &str = "`frame,marker,x,y,z`";
-    let (mut r, header) = csv_reader(path)?;
+    let (header, records) = read_table(path, &read_bytes(path)?)?;
     let [cf, cm, cx, cy, cz] =
         ["frame", "marker", "x", "y", "z"].map(|c| column(path, &header, c, LAYOUT));
     let (cf, cm, cx, cy, cz) = (cf?, cm?, cx?, cy?, cz?);
     let mut names: Vec<String> = Vec::new();
     let mut index: BTreeMap<String, usize> = BTreeMap::new();
     let mut rows: BTreeMap<i64, BTreeMap<usize, [f64; 3]>> = BTreeMap::new();
-    for rec in r.records() {
-        let rec = rec.map_err(|e| csv_err(path, e))?;
-        let line = rec.position().map_or(0, |p| p.line());
+    for rec in &records {
+        let (line, rec) = (rec.line, &rec.fields);
         let frame = frame_number(path, line, &rec[cf])?;
         let marker = rec[cm].to_string();
         if marker.is_empty() {
@@ -463,6 +516,13 @@ pub fn read_positions_csv(path: &Path) -> Result<Trajectory> {
             msg: format!("no data rows after the header {LAYOUT}"),
         });
     }
+    if rows.values().all(|m| m.values().all(|p| p[0].is_nan())) {
+        return Err(EvalError::File {
+            path: path.to_path_buf(),
+            msg: "no marker position in any frame (every x, y, z is empty): nothing to evaluate"
+                .into(),
+        });
+    }
     let positions = rows
         .values()
         .map(|m| {
@@ -481,7 +541,17 @@ pub fn read_positions_csv(path: &Path) -> Result<Trajectory> {
 /// Reads `states.csv` (`frame` + the skeleton's coordinate columns, by name; extra columns ignored).
 /// Returns per frame the coordinate vector in skeleton order; an empty field becomes NaN (missing).
 pub fn read_states_csv(path: &Path, skeleton: &Skeleton) -> Result<BTreeMap<i64, Vec<f64>>> {
-    let (mut r, header) = csv_reader(path)?;
+    parse_states_csv(path, &read_bytes(path)?, skeleton)
+}
+
+/// [`read_states_csv`] of a file's bytes (`path` names it in errors). Values must be finite and within
+/// ±[`MAX_STATE`]; empty fields are missing (NaN).
+pub fn parse_states_csv(
+    path: &Path,
+    bytes: &[u8],
+    skeleton: &Skeleton,
+) -> Result<BTreeMap<i64, Vec<f64>>> {
+    let (header, records) = read_table(path, bytes)?;
     let layout = format!(
         "`frame` + the {} coordinates of skeleton '{}'",
         skeleton.n_coords(),
@@ -508,21 +578,20 @@ pub fn read_states_csv(path: &Path, skeleton: &Skeleton) -> Result<BTreeMap<i64,
         .iter()
         .map(|n| header.iter().position(|h| h == n).expect("checked"))
         .collect();
-    let mut out = BTreeMap::new();
-    for rec in r.records() {
-        let rec = rec.map_err(|e| csv_err(path, e))?;
-        let line = rec.position().map_or(0, |p| p.line());
+    let mut out: BTreeMap<i64, (u64, Vec<f64>)> = BTreeMap::new();
+    for rec in &records {
+        let (line, rec) = (rec.line, &rec.fields);
         let frame = frame_number(path, line, &rec[cf])?;
         let q = cols
             .iter()
             .zip(&names)
             .map(|(&c, n)| number(path, line, n, &rec[c]).map(|v| v.unwrap_or(f64::NAN)))
             .collect::<Result<Vec<f64>>>()?;
-        if out.insert(frame, q).is_some() {
+        if let Some((l1, _)) = out.insert(frame, (line, q)) {
             return Err(EvalError::Line {
                 path: path.to_path_buf(),
                 line,
-                msg: format!("frame {frame} appears twice"),
+                msg: format!("frame {frame} appears twice (also on line {l1})"),
             });
         }
     }
@@ -532,7 +601,7 @@ pub fn read_states_csv(path: &Path, skeleton: &Skeleton) -> Result<BTreeMap<i64,
             msg: format!("no data rows after the header ({layout})"),
         });
     }
-    Ok(out)
+    Ok(out.into_iter().map(|(f, (_, q))| (f, q)).collect())
 }
 
 /// A skeleton by built-in name or file path (relative paths are tried against `base` too).
@@ -580,10 +649,7 @@ fn read_positions_file(path: &Path, opts: &ReadOptions) -> Result<Trajectory> {
     let dir = path.parent().unwrap_or(Path::new("."));
     let summary_path = dir.join("summary.json");
     let summary: Option<serde_json::Value> = if summary_path.is_file() {
-        Some(
-            serde_json::from_str(&read_text(&summary_path)?)
-                .map_err(|e| json_err(&summary_path, e))?,
-        )
+        Some(parse_json(&summary_path, &read_text(&summary_path)?)?)
     } else {
         None
     };
@@ -658,7 +724,7 @@ fn read_positions_file(path: &Path, opts: &ReadOptions) -> Result<Trajectory> {
 
 /// The built-in skeleton whose coordinate names all appear in the header of `states.csv`, if any.
 fn infer_skeleton(states: &Path) -> Result<Option<String>> {
-    let (_, header) = csv_reader(states)?;
+    let (header, _) = read_table(states, &read_bytes(states)?)?;
     Ok(BUILTIN_NAMES
         .iter()
         .find(|n| {

@@ -652,3 +652,53 @@ pub fn builtin(name: &str, animal: Option<&str>) -> Option<Skeleton> {
         _ => None,
     }
 }
+
+/// Checks that `animal` is one the skeleton `skeleton` knows: for `cheetah-24` (whose link parameters the
+/// animal selects) one of [`CHEETAH_ANIMALS`], in any case; other skeletons take no animal parameters and
+/// accept any name. The error says what is known.
+pub fn check_animal(skeleton: &str, animal: &str) -> Result<(), String> {
+    let selects = matches!(skeleton, "cheetah-24" | "cheetah24");
+    if selects
+        && !CHEETAH_ANIMALS
+            .iter()
+            .any(|a| a.eq_ignore_ascii_case(animal))
+    {
+        return Err(format!(
+            "unknown animal `{animal}` for skeleton {skeleton}: known animals are {} (`acinoset` is the \
+             parameter set of the other AcinoSet animals)",
+            CHEETAH_ANIMALS.join(", ")
+        ));
+    }
+    Ok(())
+}
+
+/// A skeleton by name: a built-in ([`BUILTIN_NAMES`], with [`check_animal`]) or a skeleton file.
+pub fn skeleton_named(
+    name: &str,
+    animal: Option<&str>,
+) -> Result<crate::Skeleton, crate::SkeletonError> {
+    if BUILTIN_NAMES.contains(&name) || name == "cheetah24" {
+        if let Some(a) = animal {
+            check_animal(name, a).map_err(|message| crate::SkeletonError::Invalid {
+                context: name.to_string(),
+                field: "animal".into(),
+                message,
+            })?;
+        }
+        if let Some(s) = builtin(name, animal) {
+            return Ok(s);
+        }
+    }
+    let p = std::path::Path::new(name);
+    if p.is_file() {
+        return crate::Skeleton::from_file(p);
+    }
+    Err(crate::SkeletonError::Invalid {
+        context: name.to_string(),
+        field: "skeleton".into(),
+        message: format!(
+            "unknown skeleton: expected one of {} or a .toml/.json skeleton file",
+            BUILTIN_NAMES.join(", ")
+        ),
+    })
+}

@@ -13,7 +13,8 @@ pub mod fk;
 pub mod spec;
 
 pub use builtin::{
-    acinoset, builtin, cheetah24, cheetah_params, CheetahParams, BUILTIN_NAMES, CHEETAH24_COORDS,
+    acinoset, builtin, check_animal, cheetah24, cheetah_params, skeleton_named, CheetahParams,
+    BUILTIN_NAMES, CHEETAH24_COORDS, CHEETAH_ANIMALS,
 };
 pub use fk::{Frames, Real};
 pub use spec::{Skeleton, SkeletonError, SkeletonSpec};

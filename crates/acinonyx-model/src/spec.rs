@@ -603,28 +603,56 @@ impl Skeleton {
         })
     }
 
-    /// Read a skeleton file: `.json` as JSON, anything else as TOML.
+    /// Read a skeleton file: `.json` as JSON, anything else as TOML (UTF-8, with or without a byte-order
+    /// mark; parse errors give the physical line).
     pub fn from_file(path: &Path) -> Result<Self, SkeletonError> {
         let p = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| SkeletonError::Io {
-            path: p.clone(),
-            source,
-        })?;
-        let spec: SkeletonSpec = if path
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("json"))
-        {
-            serde_json::from_str(&text).map_err(|e| SkeletonError::Parse {
+        let text = acinonyx_text::read_text(path).map_err(|e| match e {
+            acinonyx_text::TextError::Io { source, .. } => SkeletonError::Io {
                 path: p.clone(),
-                message: e.to_string(),
+                source,
+            },
+            other => SkeletonError::Parse {
+                path: p.clone(),
+                message: other
+                    .to_string()
+                    .trim_start_matches(&format!("{p}: "))
+                    .to_string(),
+            },
+        })?;
+        let json = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("json"));
+        Self::parse(&text, json, &p)
+    }
+
+    /// Parse a skeleton file's text: JSON if `json`, else TOML; `ctx` (the file name) prefixes errors.
+    pub fn parse(text: &str, json: bool, ctx: &str) -> Result<Self, SkeletonError> {
+        let text = text.strip_prefix(acinonyx_text::BOM).unwrap_or(text);
+        let index = acinonyx_text::LineIndex::new(text.as_bytes());
+        let spec: SkeletonSpec = if json {
+            serde_json::from_str(text).map_err(|e| {
+                let (line, column) = acinonyx_text::json_line(text, &index, e.line(), e.column());
+                let what = e.to_string();
+                let what = what.split(" at line ").next().unwrap_or(&what).to_string();
+                SkeletonError::Parse {
+                    path: ctx.to_string(),
+                    message: format!("line {line}, column {column}: {what}"),
+                }
             })?
         } else {
-            toml::from_str(&text).map_err(|e| SkeletonError::Parse {
-                path: p.clone(),
-                message: e.to_string(),
+            toml::from_str(text).map_err(|e| {
+                let at = e.span().map_or(String::new(), |s| {
+                    let (line, column) = index.line_column(text, s.start);
+                    format!("line {line}, column {column}: ")
+                });
+                SkeletonError::Parse {
+                    path: ctx.to_string(),
+                    message: format!("{at}{}", e.message()),
+                }
             })?
         };
-        Self::from_spec(spec, &p)
+        Self::from_spec(spec, ctx)
     }
 
     /// The specification as TOML text (the documented file format).

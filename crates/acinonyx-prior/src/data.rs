@@ -206,6 +206,10 @@ fn collect_states_files(dir: &Path, out: &mut Vec<PathBuf>) -> Result<(), DataEr
     Ok(())
 }
 
+/// Largest magnitude of a training value (m, rad): beyond it a value is broken and would overflow the
+/// covariances.
+pub const MAX_VALUE: f64 = 1e6;
+
 /// Reads one CSV. With `has_segment`, the `segment` column names segments; otherwise the whole file is
 /// segment `name`. Frame gaps split segments.
 fn read_states_csv(path: &Path, has_segment: bool, name: &str) -> Result<Vec<Segment>, DataError> {
@@ -214,11 +218,27 @@ fn read_states_csv(path: &Path, has_segment: bool, name: &str) -> Result<Vec<Seg
     } else {
         "frame"
     };
-    let mut rdr = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .from_path(path)
-        .map_err(|e| csv_error(path, e))?;
-    let headers = rdr.headers().map_err(|e| csv_error(path, e))?.clone();
+    if path.is_dir() {
+        return Err(DataError::Csv {
+            path: path.to_owned(),
+            line: 0,
+            message: "is a folder, expected a CSV file".into(),
+        });
+    }
+    let bytes = std::fs::read(path).map_err(|source| DataError::Io {
+        path: path.to_owned(),
+        source,
+    })?;
+    let mut records = acinonyx_text::CsvRecords::new(&bytes);
+    let csv_problem = |e: acinonyx_text::CsvProblem| DataError::Csv {
+        path: path.to_owned(),
+        line: e.line,
+        message: e.message,
+    };
+    let headers = match records.next() {
+        Some(r) => r.map_err(csv_problem)?.fields,
+        None => Vec::new(),
+    };
     let find = |column: &str| {
         headers
             .iter()
@@ -244,16 +264,21 @@ fn read_states_csv(path: &Path, has_segment: bool, name: &str) -> Result<Vec<Seg
     let mut seen: Vec<String> = Vec::new(); // segment values already closed
     let mut current: Option<String> = None;
     let mut pieces = 0usize;
-    let mut record = csv::StringRecord::new();
-    loop {
-        let more = rdr
-            .read_record(&mut record)
-            .map_err(|e| csv_error(path, e))?;
-        if !more {
-            break;
+    for record in records {
+        let record = record.map_err(csv_problem)?;
+        let line = record.line;
+        if record.fields.len() != headers.len() {
+            return Err(DataError::Csv {
+                path: path.to_owned(),
+                line,
+                message: format!(
+                    "row has {} fields, the header has {}",
+                    record.fields.len(),
+                    headers.len()
+                ),
+            });
         }
-        let line = record.position().map_or(0, |p| p.line());
-        let field = |i: usize| record.get(i).unwrap_or("");
+        let field = |i: usize| record.fields.get(i).map_or("", String::as_str);
         let seg = seg_col.map_or(name.to_owned(), |c| field(c).to_owned());
         let frame_txt = field(frame_col);
         let frame: i64 = frame_txt.parse().map_err(|_| DataError::BadValue {
@@ -269,13 +294,13 @@ fn read_states_csv(path: &Path, has_segment: bool, name: &str) -> Result<Vec<Seg
             x[k] = txt
                 .parse::<f64>()
                 .ok()
-                .filter(|v| v.is_finite())
+                .filter(|v| v.is_finite() && v.abs() <= MAX_VALUE)
                 .ok_or_else(|| DataError::BadValue {
                     path: path.to_owned(),
                     line,
                     column: COORD_NAMES[k].to_owned(),
                     value: txt.to_owned(),
-                    expected: "a finite number",
+                    expected: "a finite number within ±1e6 (m, rad)",
                 })?;
         }
         let same_segment = current.as_deref() == Some(seg.as_str());
@@ -333,21 +358,6 @@ fn read_states_csv(path: &Path, has_segment: bool, name: &str) -> Result<Vec<Seg
         });
     }
     Ok(segments)
-}
-
-fn csv_error(path: &Path, e: csv::Error) -> DataError {
-    let line = e.position().map_or(0, |p| p.line());
-    match e.into_kind() {
-        csv::ErrorKind::Io(source) => DataError::Io {
-            path: path.to_owned(),
-            source,
-        },
-        kind => DataError::Csv {
-            path: path.to_owned(),
-            line,
-            message: format!("{kind:?}"),
-        },
-    }
 }
 
 #[cfg(test)]

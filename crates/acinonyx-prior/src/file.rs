@@ -172,11 +172,26 @@ const INPUT_LAYOUT: &str = "input = concat(x[t-window], ..., x[t-1]) (oldest fir
 impl Prior {
     /// Reads and validates a prior file.
     pub fn read(path: &Path) -> Result<Prior, PriorFileError> {
-        let text = std::fs::read_to_string(path).map_err(|source| PriorFileError::Io {
-            path: path.to_owned(),
-            source,
+        let text = acinonyx_text::read_text(path).map_err(|e| match e {
+            acinonyx_text::TextError::Io { source, .. } => PriorFileError::Io {
+                path: path.to_owned(),
+                source,
+            },
+            other => PriorFileError::Invalid {
+                path: path.to_owned(),
+                message: other
+                    .to_string()
+                    .trim_start_matches(&format!("{}: ", path.display()))
+                    .to_string(),
+            },
         })?;
-        Self::from_json(&text).map_err(|e| match e {
+        Self::parse(path, &text)
+    }
+
+    /// Parses and validates a prior file's text (UTF-8, a byte-order mark ignored); `path` names it in errors.
+    pub fn parse(path: &Path, text: &str) -> Result<Prior, PriorFileError> {
+        let text = text.strip_prefix(acinonyx_text::BOM).unwrap_or(text);
+        Self::from_json(text).map_err(|e| match e {
             FromJsonError::Json(source) => PriorFileError::Json {
                 path: path.to_owned(),
                 source,

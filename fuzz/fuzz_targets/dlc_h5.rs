@@ -1,0 +1,9 @@
+#![no_main]
+use acinonyx_fuzz::{check_detections, path, run};
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| run(data, |data| {
+    if let Ok(d) = acinonyx_io::parse_dlc_h5(path("cam1.h5"), data.to_vec(), None) {
+        check_detections(&d);
+    }
+}));
