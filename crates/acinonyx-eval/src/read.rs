@@ -326,6 +326,17 @@ pub fn read_paper_json(path: &Path, opts: &ReadOptions) -> Result<Trajectory> {
         )
     };
     let fps = choose_fps(opts, &[j.fps, trial.as_ref().and_then(|t| t.fps)]);
+    if j.start_frame < 0 || j.start_frame.checked_add(n as i64).is_none() {
+        return Err(field_err(
+            path,
+            "start_frame",
+            format!(
+                "{} is not a frame number for {n} frames (0 or more, and start_frame + {n} at most {})",
+                j.start_frame,
+                i64::MAX
+            ),
+        ));
+    }
     let t = Trajectory {
         frames: (0..n as i64).map(|k| j.start_frame + k).collect(),
         marker_names: names,

@@ -260,7 +260,7 @@ impl Trial {
             return Err(IoError::trial(
                 &self.dir,
                 format!(
-                    "no frames to reconstruct in [{}, {}]: the data has frames {a}..={b}",
+                    "no 2-D points in the requested frames [{}, {}]: the data has frames {a}..={b}",
                     start.map_or(a.to_string(), |v| v.to_string()),
                     end.map_or(b.to_string(), |v| v.to_string()),
                 ),

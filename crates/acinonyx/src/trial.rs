@@ -7,19 +7,10 @@ use anyhow::{bail, Context, Result};
 use std::path::Path;
 use std::sync::Arc;
 
-/// A built-in skeleton (`acinoset`, `cheetah-24`) or a skeleton file (.toml or .json).
+/// A built-in skeleton (`acinoset`, `cheetah-24`) or a skeleton file (.toml or .json). An unknown name, and
+/// for cheetah-24 an unknown animal, are errors that say what is known.
 pub fn load_skeleton(name: &str, animal: Option<&str>) -> Result<Skeleton> {
-    if let Some(s) = acinonyx_model::builtin(name, animal) {
-        return Ok(s);
-    }
-    let p = Path::new(name);
-    if p.exists() {
-        return Ok(Skeleton::from_file(p)?);
-    }
-    bail!(
-        "unknown skeleton '{name}': expected one of {:?} or a .toml/.json skeleton file",
-        acinonyx_model::BUILTIN_NAMES
-    )
+    Ok(acinonyx_model::skeleton_named(name, animal)?)
 }
 
 /// A trial ready to reconstruct: the folder's contents cut to the requested frames and cameras, the
@@ -53,17 +44,9 @@ pub fn load_trial(dir: &Path, opts: &ReconstructOptions) -> Result<LoadedTrial> 
         ..Default::default()
     };
     let trial = acinonyx_io::load_trial(dir, &io_opts)?;
-    let (first, last) = trial.frame_range();
-    let start = opts.start.map_or(first, |s| s.max(first));
-    let end = opts.end.map_or(last, |e| e.min(last));
-    if start > end {
-        bail!(
-            "{}: no 2-D points in the requested frames {}..={} (the data has frames {first}..={last})",
-            trial.dir.display(),
-            opts.start.unwrap_or(first),
-            opts.end.unwrap_or(last)
-        );
-    }
+    // Clamped to the data, narrowed to the frames present, and no long gap: the consecutive frames the motion
+    // model needs are bounded by the frames in the files, not by the numbers in them.
+    let (start, end) = trial.reconstruction_frames(opts.start, opts.end)?;
     let trial = trial.cut(start, end)?;
     let skel_name = opts
         .skeleton
@@ -71,7 +54,20 @@ pub fn load_trial(dir: &Path, opts: &ReconstructOptions) -> Result<LoadedTrial> 
         .or(trial.metadata.skeleton.clone())
         .unwrap_or_else(|| "acinoset".into());
     let animal = opts.animal.clone().or(trial.metadata.animal.clone());
-    let skeleton = Arc::new(load_skeleton(&skel_name, animal.as_deref())?);
+    // Names that come from metadata.json are errors naming the file and the field.
+    let meta = trial.dir.join("metadata.json");
+    let skeleton = match acinonyx_model::skeleton_named(&skel_name, animal.as_deref()) {
+        Ok(s) => Arc::new(s),
+        Err(acinonyx_model::SkeletonError::Invalid { field, message, .. })
+            if field == "animal" && opts.animal.is_none() =>
+        {
+            bail!("{}: field `animal`: {message}", meta.display())
+        }
+        Err(e) if opts.skeleton.is_none() && trial.metadata.skeleton.is_some() => {
+            bail!("{}: field `skeleton`: {e}", meta.display())
+        }
+        Err(e) => return Err(e.into()),
+    };
     let fps = opts.fps.or(trial.metadata.fps).with_context(|| {
         format!(
             "{}: no fps in metadata.json; pass --fps",
