@@ -12,7 +12,7 @@ fuzz_target!(|data: &[u8]| run(data, |data| {
             assert!(c.k[0][0] > 0.0 && c.k[1][1] > 0.0);
             // The scene's cameras build camera models without error or NaN.
             let cam = acinonyx_camera::Camera::from_kdrt(
-                "c".into(),
+                "c",
                 s.resolution,
                 c.k,
                 &c.d,
@@ -21,8 +21,14 @@ fuzz_target!(|data: &[u8]| run(data, |data| {
                 acinonyx_camera::ModelHint::Auto,
             );
             if let Ok(cam) = cam {
-                if let Some(px) = cam.extrinsics_at(0).and_then(|e| cam.project(e, [0.0, 0.0, 0.0])) {
-                    assert!(px[0].is_finite() && px[1].is_finite(), "non-finite projection");
+                if let Some(px) = cam
+                    .extrinsics_at(0)
+                    .and_then(|e| cam.project(e, [0.0, 0.0, 0.0]))
+                {
+                    assert!(
+                        px[0].is_finite() && px[1].is_finite(),
+                        "non-finite projection"
+                    );
                 }
             }
         }

@@ -11,7 +11,9 @@ fuzz_target!(|data: &[u8]| {
         if let Ok(states) = acinonyx_eval::parse_states_csv(path("states.csv"), data, sk) {
             for q in states.values() {
                 assert_eq!(q.len(), sk.n_coords());
-                assert!(q.iter().all(|v| v.is_nan() || v.abs() <= acinonyx_eval::MAX_STATE));
+                assert!(q
+                    .iter()
+                    .all(|v| v.is_nan() || v.abs() <= acinonyx_eval::MAX_STATE));
             }
         }
     })

@@ -30,7 +30,8 @@ unsafe impl GlobalAlloc for Counting {
         let p = unsafe { System.realloc(ptr, layout, new_size) };
         if !p.is_null() {
             if new_size >= layout.size() {
-                let now = LIVE.fetch_add(new_size - layout.size(), Relaxed) + new_size - layout.size();
+                let now =
+                    LIVE.fetch_add(new_size - layout.size(), Relaxed) + new_size - layout.size();
                 PEAK.fetch_max(now, Relaxed);
             } else {
                 LIVE.fetch_sub(layout.size() - new_size, Relaxed);
@@ -74,7 +75,10 @@ pub fn path(name: &str) -> &Path {
 /// The invariants of a successful detections read.
 pub fn check_detections(d: &acinonyx_io::Detections2d) {
     assert_eq!(d.frames.len(), d.points.len());
-    assert!(d.frames.windows(2).all(|w| w[0] < w[1]), "frames not strictly ascending");
+    assert!(
+        d.frames.windows(2).all(|w| w[0] < w[1]),
+        "frames not strictly ascending"
+    );
     assert!(d.frames.iter().all(|&f| f >= 0), "negative frame");
     for row in &d.points {
         assert_eq!(row.len(), d.bodyparts.len());
