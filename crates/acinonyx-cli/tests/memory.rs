@@ -10,6 +10,8 @@ use std::process::{Command, Stdio};
 /// kernel's high-water mark of a spawned process also counts the spawning process's resident pages at the
 /// moment of the spawn (a few MB for this test), so the measure is an upper bound, and children spawned
 /// while another runs would be charged more.
+// The child is reaped by `wait4` (for its resource usage), not by `Child::wait`.
+#[allow(clippy::zombie_processes)]
 fn run_measured(args: &[&str]) -> (i32, String, u64) {
     static ONE: std::sync::Mutex<()> = std::sync::Mutex::new(());
     let _one = ONE.lock().unwrap_or_else(|e| e.into_inner());

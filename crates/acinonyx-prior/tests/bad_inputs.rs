@@ -22,7 +22,10 @@ fn rows(n: usize) -> Vec<String> {
 
 #[track_caller]
 fn err(r: Result<Dataset, acinonyx_prior::DataError>, want: &[&str]) {
-    let m = r.err().expect("expected an error").to_string();
+    let m = match r {
+        Ok(_) => panic!("expected an error"),
+        Err(e) => e.to_string(),
+    };
     for w in want {
         assert!(m.contains(w), "`{m}` lacks `{w}`");
     }
