@@ -86,7 +86,9 @@ pub enum FteError {
 impl Input {
     /// Assemble the input of a reconstruction from a loaded trial (already cut to `start..=end`): cameras
     /// from its scene, and each camera's 2-D points mapped to the skeleton's markers by name for every
-    /// video frame in `start..=end` (frames without data stay empty).
+    /// video frame in `start..=end` (frames without data stay empty). The range is first clamped to the
+    /// trial's data and checked for gaps ([`acinonyx_io::Trial::reconstruction_frames`]), so the frames
+    /// allocated are bounded by the frames present, whatever numbers the caller passes.
     pub fn from_trial(
         trial: &acinonyx_io::Trial,
         skeleton: Arc<Skeleton>,
@@ -116,6 +118,9 @@ impl Input {
             })
             .collect::<Result<Vec<_>, _>>()?;
         let markers = skeleton.marker_names();
+        let (start, end) = trial
+            .reconstruction_frames(Some(start), Some(end))
+            .map_err(|e| FteError::Input(e.to_string()))?;
         let frames: Vec<i64> = (start..=end).collect();
         let mut points = vec![];
         for det in &trial.detections {
