@@ -316,7 +316,10 @@ pub fn read_paper_json(path: &Path, opts: &ReadOptions) -> Result<Trajectory> {
             .map(|r| {
                 if paper_cheetah && r.iter().all(|v| v.is_finite()) {
                     let xr: [f64; 28] = std::array::from_fn(|i| r[i]);
-                    com_reduced(&skeleton, &acinonyx_model::builtin::cheetah24_from_paper_coords(&xr))
+                    com_reduced(
+                        &skeleton,
+                        &acinonyx_model::builtin::cheetah24_from_paper_coords(&xr),
+                    )
                 } else {
                     com_reduced(&skeleton, r)
                 }
