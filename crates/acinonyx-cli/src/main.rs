@@ -96,9 +96,9 @@ struct ReconstructArgs {
     /// DeepLabCut likelihood threshold: points at or below it are ignored (points without likelihood are kept).
     #[arg(long, default_value_t = 0.5)]
     likelihood: f64,
-    /// Maximum solver iterations (default: 100 with several cameras; with one, where the objective keeps
-    /// creeping down along the poorly seen depth long after the pose has settled, 25 — or 20 with the
-    /// pose prior, whose mode the limbs then start from).
+    /// Iteration cap of the solver. The solve stops when it has converged (an accepted step lowers the
+    /// objective by less than 1e-7 of it); the default cap of 500 is only a safety net, and a run that
+    /// reaches it says so (summary.json `stop_reason`: max_iterations).
     #[arg(long)]
     max_iterations: Option<usize>,
     /// For points without a likelihood: after a first solve, drop those reprojecting farther than this
@@ -123,9 +123,25 @@ struct ReconstructArgs {
     /// Warm start from a states.csv (e.g. an earlier reconstruction) instead of the data-driven initialisation.
     #[arg(long)]
     init_states: Option<PathBuf>,
+    /// With one camera: the apparent lengths that place the initialisation in depth.
+    #[arg(long, value_enum, default_value_t = MonoDepth::Trunk)]
+    mono_depth: MonoDepth,
+    /// With one camera: the ground term — the lowest foot of each frame near the ground plane
+    /// (metadata.json's ground_plane_height, else 0), never below it: σ below and above the plane in m,
+    /// e.g. `0.03,0.15`. Default: off.
+    #[arg(long, value_name = "BELOW,ABOVE", value_parser = parse_sigma_pair)]
+    ground_sigma: Option<(f64, f64)>,
     /// Skip the SVG plots.
     #[arg(long)]
     no_plots: bool,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum MonoDepth {
+    /// The trunk axis alone, corrected for its foreshortening by the heading.
+    Trunk,
+    /// The trunk and every rigid segment: each bounds the depth from above.
+    Segments,
 }
 
 fn main() {
@@ -172,6 +188,11 @@ impl ReconstructArgs {
             no_pose_prior: self.no_pose_prior,
             no_motion_prior: self.no_motion_prior,
             init_states: self.init_states.clone(),
+            mono_depth: match self.mono_depth {
+                MonoDepth::Trunk => acinonyx_fte::MonocularDepth::Trunk,
+                MonoDepth::Segments => acinonyx_fte::MonocularDepth::Segments,
+            },
+            ground: self.ground_sigma,
         }
     }
 }
@@ -229,4 +250,18 @@ pub fn progress(max: usize) -> ProgressBar {
             .progress_chars("=> "),
     );
     pb
+}
+
+/// `--ground-sigma BELOW,ABOVE`: two numbers separated by a comma.
+fn parse_sigma_pair(s: &str) -> Result<(f64, f64), String> {
+    let v: Vec<&str> = s.split(',').collect();
+    let [a, b] = v.as_slice() else {
+        return Err(format!("expected two numbers BELOW,ABOVE (m), got `{s}`"));
+    };
+    let num = |x: &str| {
+        x.trim()
+            .parse::<f64>()
+            .map_err(|_| format!("expected a number in m, got `{x}`"))
+    };
+    Ok((num(a)?, num(b)?))
 }

@@ -214,6 +214,14 @@ fn monocular_means(tag: &str, extra: &[&str]) -> [f64; 3] {
         ];
         args.extend_from_slice(extra);
         run(&args);
+        // The default solve converges: it stops on a tolerance, never on the iteration cap.
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        assert_ne!(
+            summary["stop_reason"], "max_iterations",
+            "{t} ({tag}): the default solve stopped on its iteration cap"
+        );
         let m = evaluate(trial, &out);
         for (s, k) in sum.iter_mut().zip(["mpe_mm", "mpjpe_mm", "cve_mps"]) {
             *s += m[k].as_f64().unwrap() / trials.len() as f64;

@@ -1,7 +1,9 @@
 //! The FTE problem: one bounded parameter block per frame, a measurement residual block per frame, the
 //! constant-acceleration model and, with one camera, the no-side-slip term.
 
-use crate::problem::{ConstantAcceleration, FrameMeasurements, Obs, SideSlip, SparseRows};
+use crate::problem::{
+    ConstantAcceleration, FrameMeasurements, GroundContact, Obs, SideSlip, SparseRows,
+};
 use crate::zero_pose::zero_pose;
 use crate::{FteError, Input, Options};
 use acinonyx_solver::{LossFunction, Problem};
@@ -107,10 +109,35 @@ pub fn build(input: &Input, opts: &Options, q0: &[Vec<f64>]) -> Result<FteProble
             }
         }
     }
+    if let (1, Some((sigma_below, sigma_above))) = (input.cameras.len(), opts.monocular_ground) {
+        let feet = feet(sk);
+        for &b in &blocks {
+            p.add_residual_block(
+                "ground",
+                Box::new(GroundContact {
+                    skeleton: sk.clone(),
+                    feet: feet.clone(),
+                    ground_z: input.ground_z,
+                    sigma_below,
+                    sigma_above,
+                }),
+                None,
+                &[b],
+            );
+        }
+    }
     Ok(FteProblem {
         problem: p,
         blocks,
         used,
         dropped,
     })
+}
+
+/// The markers that can touch the ground: those within 5 cm of the lowest marker at the zero pose
+/// (the paws of a standing animal), whatever the skeleton.
+pub(crate) fn feet(sk: &acinonyx_model::Skeleton) -> Vec<usize> {
+    let m = sk.markers(&vec![0.0; sk.n_coords()]);
+    let low = m.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min);
+    (0..m.len()).filter(|&i| m[i][2] <= low + 0.05).collect()
 }

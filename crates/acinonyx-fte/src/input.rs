@@ -1,7 +1,6 @@
 //! What a reconstruction reads and how it is set: the input, its validation, the options and their
 //! defaults, and the errors of the estimation layer.
 
-use crate::priors;
 use acinonyx_camera::{Camera, Extrinsics};
 use acinonyx_io::Point2;
 use acinonyx_model::Skeleton;
@@ -37,6 +36,23 @@ pub struct Options {
     /// σ (m/s) of the no-side-slip term [`problem::SideSlip`](crate::problem::SideSlip) in monocular reconstructions (`None`: off;
     /// never used with several cameras, which see the depth).
     pub monocular_side_slip: Option<f64>,
+    /// Which apparent lengths place a monocular initialisation in depth.
+    pub monocular_depth: MonocularDepth,
+    /// The ground term of monocular reconstructions ([`problem::GroundContact`](crate::problem::GroundContact)
+    /// on the ground plane `Input::ground_z`): `(σ_below, σ_above)` in m, `None`: off.
+    pub monocular_ground: Option<(f64, f64)>,
+}
+
+/// The depth evidence of the monocular initialisation.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum MonocularDepth {
+    /// The trunk axis alone (`neck_base`–`tail_base`), corrected for its foreshortening by the heading.
+    #[default]
+    Trunk,
+    /// The trunk, and every rigid segment of the skeleton: each bounds the depth from above (a
+    /// foreshortened segment only looks shorter), and the segments square to the line of sight attain
+    /// the bound, so a foreshortened trunk is told apart from a distant one by the legs and head.
+    Segments,
 }
 
 impl Default for Options {
@@ -45,30 +61,27 @@ impl Default for Options {
             likelihood_threshold: 0.5,
             loss: RedescendingLoss::default(),
             solver: SolverOptions {
-                max_iterations: 100,
+                max_iterations: DEFAULT_MAX_ITERATIONS,
                 function_tolerance: 1e-7,
                 ..Default::default()
             },
             monocular_side_slip: Some(DEFAULT_SIDE_SLIP_SIGMA),
+            monocular_depth: MonocularDepth::default(),
+            monocular_ground: None,
         }
     }
 }
 
-/// Default iteration budget of a monocular main solve without the pose prior (with it:
-/// [`priors::MONOCULAR_PRIOR_MAX_ITERATIONS`]): on the test set's four dev trials the metrics settle by
-/// then (25 iterations: mean MPE/MPJPE 188/87 mm; 40: 184/85), while the objective keeps creeping down
-/// along the poorly seen depth.
-pub const MONOCULAR_MAX_ITERATIONS: usize = 25;
+/// Default iteration cap of the main solve, whatever the camera count and priors: a safety net, not a
+/// budget. The solve stops when an accepted step lowers the objective by less than the function
+/// tolerance (Options' `solver.function_tolerance`); every dev trial and benchmark trial converges well
+/// before the cap (BENCHMARKS.md, "Solved to convergence").
+pub const DEFAULT_MAX_ITERATIONS: usize = 500;
 
-/// Default iteration budget of the main solve: [`Options`]' default with several cameras; with one,
-/// [`MONOCULAR_MAX_ITERATIONS`], or [`priors::MONOCULAR_PRIOR_MAX_ITERATIONS`] when the limbs start in
-/// the pose prior's mode (`seeded`, see [`priors::seed_pose`]).
-pub fn default_max_iterations(n_cameras: usize, seeded: bool) -> usize {
-    match (n_cameras, seeded) {
-        (1, true) => priors::MONOCULAR_PRIOR_MAX_ITERATIONS,
-        (1, false) => MONOCULAR_MAX_ITERATIONS,
-        _ => Options::default().solver.max_iterations,
-    }
+/// Default iteration cap of the main solve (the same for every camera count and prior:
+/// [`DEFAULT_MAX_ITERATIONS`]); the arguments are kept so that callers need not know.
+pub fn default_max_iterations(_n_cameras: usize, _seeded: bool) -> usize {
+    DEFAULT_MAX_ITERATIONS
 }
 
 /// Default σ of the monocular no-side-slip term (m/s). In the test set's multi-view reconstructions the

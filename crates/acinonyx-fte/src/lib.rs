@@ -39,8 +39,8 @@ pub use build::{build, FteProblem};
 pub use evaluate::{acinoset_objective, reprojection_errors, stats, without_gross_outliers};
 pub use init::initialise;
 pub use input::{
-    default_max_iterations, FteError, Input, Options, DEFAULT_SIDE_SLIP_SIGMA,
-    MONOCULAR_MAX_ITERATIONS,
+    default_max_iterations, FteError, Input, MonocularDepth, Options, DEFAULT_MAX_ITERATIONS,
+    DEFAULT_SIDE_SLIP_SIGMA,
 };
 pub use monocular::MAX_MONOCULAR_RANGE;
 pub use reconstruct::{reconstruct, Solution};

@@ -4,7 +4,7 @@
 use crate::problem::{ConstantAcceleration, Obs, RigidSideSlip, RigidTrunk, SparseRows};
 use crate::robust::robust_line;
 use crate::zero_pose::{placed, rotz, ZeroPose};
-use crate::{FteError, Input, Options, DEFAULT_SIDE_SLIP_SIGMA};
+use crate::{FteError, Input, MonocularDepth, Options, DEFAULT_SIDE_SLIP_SIGMA};
 use acinonyx_model::Skeleton;
 use acinonyx_solver::{CauchyLoss, LossFunction, Problem, SolverOptions};
 use std::sync::Arc;
@@ -43,6 +43,74 @@ fn trunk_segment(sk: &Skeleton, zp: &ZeroPose) -> (usize, usize) {
         .unwrap_or((0, 0))
 }
 
+/// Marker pairs whose distance no coordinate changes (both on one rigid link, or a link's joint marker
+/// and a marker of the same link), with that distance (m): the segments whose apparent length bounds
+/// the depth. Found by sampling poses inside the skeleton's bounds, so it holds for any skeleton file.
+/// Pairs shorter than 5 cm are left out (their apparent length is mostly keypoint noise).
+pub(crate) fn rigid_pairs(sk: &Skeleton) -> Vec<(usize, usize, f64)> {
+    let (lo, hi) = sk.bounds();
+    let n = sk.n_coords();
+    let q0 = vec![0.0; n];
+    let m0 = sk.markers(&q0);
+    // Four deterministic poses spread over the bounds (infinite bounds: ±1 rad or m).
+    let poses: Vec<Vec<f64>> = [0.17, 0.41, 0.68, 0.93]
+        .iter()
+        .enumerate()
+        .map(|(s, &u)| {
+            (0..n)
+                .map(|i| {
+                    let frac = (u + 0.29 * i as f64 + 0.11 * s as f64).fract();
+                    let (a, b) = (lo[i].max(-1.0), hi[i].min(1.0));
+                    a + frac * (b - a)
+                })
+                .collect()
+        })
+        .collect();
+    let ms: Vec<Vec<[f64; 3]>> = poses.iter().map(|q| sk.markers(q)).collect();
+    let mut pairs = vec![];
+    for a in 0..m0.len() {
+        for b in a + 1..m0.len() {
+            let d0 = dist(&m0[a], &m0[b]);
+            if d0 >= 0.05 && ms.iter().all(|m| (dist(&m[a], &m[b]) - d0).abs() < 1e-9) {
+                pairs.push((a, b, d0));
+            }
+        }
+    }
+    pairs
+}
+
+/// Depth evidence of one frame from every rigid segment seen: a segment of length L whose ends are ℓ
+/// apart in normalised image units lies at a depth of at most L/ℓ (foreshortening only shortens it),
+/// and a segment square to the line of sight attains the bound. With many segments at different
+/// orientations the smallest bounds are close to the depth; each bound is widened by two standard
+/// deviations of its keypoint noise (`sigma_n`: σ of one end in normalised units) and the second
+/// smallest is taken, so that one wrong detection (an apparent length too long) cannot pull the
+/// depth in. None with fewer than two segments seen.
+fn segment_depth_bound(
+    ends: &[(usize, usize, f64)],
+    norm: &dyn Fn(usize) -> Option<[f64; 2]>,
+    sigma_n: f64,
+) -> Option<f64> {
+    let mut bounds: Vec<f64> = ends
+        .iter()
+        .filter_map(|&(a, b, len)| {
+            let (na, nb) = (norm(a)?, norm(b)?);
+            let ell = ((na[0] - nb[0]).powi(2) + (na[1] - nb[1]).powi(2)).sqrt();
+            (ell > 4.0 * sigma_n)
+                .then(|| len / ell * (1.0 + 2.0 * std::f64::consts::SQRT_2 * sigma_n / ell))
+        })
+        .collect();
+    if bounds.len() < 2 {
+        return None;
+    }
+    bounds.sort_by(f64::total_cmp);
+    Some(bounds[1])
+}
+
+/// One usable frame of the monocular initialisation: (time, camera centre, unnormalised ray
+/// d = Rᵀ(n, 1), the trunk's apparent length ℓ, the rigid segments' depth bound).
+type FrameDepthObs = (f64, [f64; 3], [f64; 3], f64, Option<f64>);
+
 /// Iterations of the rigid-trunk stage of the monocular initialisation.
 const MONO_RIGID_ITERATIONS: usize = 30;
 
@@ -73,8 +141,21 @@ pub(crate) fn monocular_init(
     let cam = &input.cameras[0];
     let (fa, fb) = trunk_segment(sk, zp);
     let len = dist(&zp.offsets[fa], &zp.offsets[fb]);
-    // Per usable frame: (time, camera centre, unnormalised ray d = Rᵀ(n, 1), apparent length ℓ).
-    let mut obs: Vec<(f64, [f64; 3], [f64; 3], f64)> = vec![];
+    let pairs = match opts.monocular_depth {
+        MonocularDepth::Trunk => vec![],
+        MonocularDepth::Segments => rigid_pairs(sk),
+    };
+    let sigma_n = {
+        let med_px = {
+            let mut s: Vec<f64> = sk.markers.iter().map(|m| m.sigma_px).collect();
+            s.sort_by(f64::total_cmp);
+            s[s.len() / 2]
+        };
+        med_px / cam.intrinsics.fx.max(1e-9)
+    };
+    // Per usable frame: (time, camera centre, unnormalised ray d = Rᵀ(n, 1), apparent length ℓ, the
+    // segments' depth bound).
+    let mut obs: Vec<FrameDepthObs> = vec![];
     for f in 0..nf {
         let ext = input.extrinsics(f)?;
         let norm = |l: usize| {
@@ -90,7 +171,8 @@ pub(crate) fn monocular_init(
         }
         let e = &ext[0];
         let d = [0, 1, 2].map(|k| e.r[0][k] * nt[0] + e.r[1][k] * nt[1] + e.r[2][k]);
-        obs.push((t[f], e.centre(), d, ell));
+        let bound = segment_depth_bound(&pairs, &norm, sigma_n);
+        obs.push((t[f], e.centre(), d, ell, bound));
     }
     let fail = || {
         FteError::Input(format!(
@@ -105,15 +187,39 @@ pub(crate) fn monocular_init(
     let mut heading: Option<f64> = None;
     let mut lines: Vec<(f64, f64)> = vec![];
     for _round in 0..3 {
-        let pts: Vec<[f64; 3]> = obs
+        let z_trunk: Vec<f64> = obs
             .iter()
-            .map(|(_, c, d, ell)| {
+            .map(|(_, _, d, ell, _)| {
                 let dn = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
                 let across = heading.map_or(1.0, |h| {
                     let ud = (h.cos() * d[0] + h.sin() * d[1]) / dn;
                     (1.0 - ud * ud).max(0.05).sqrt()
                 });
-                let z = (len * across / ell).clamp(0.2, MAX_MONOCULAR_RANGE);
+                len * across / ell
+            })
+            .collect();
+        // The segments' bounds are noisy frame by frame but their trial-wide ratio to the trunk's
+        // estimate is not: where the trunk's estimate lies beyond the bounds in most frames (the
+        // median ratio above 1), the whole path is brought nearer by that ratio. The trunk's estimate
+        // rests on the heading; the bounds on no orientation.
+        let scale = {
+            let mut r: Vec<f64> = obs
+                .iter()
+                .zip(&z_trunk)
+                .filter_map(|(o, z)| o.4.map(|b| z / b))
+                .collect();
+            r.sort_by(f64::total_cmp);
+            if r.len() >= 3 {
+                1.0 / r[r.len() / 2].max(1.0)
+            } else {
+                1.0
+            }
+        };
+        let pts: Vec<[f64; 3]> = obs
+            .iter()
+            .zip(&z_trunk)
+            .map(|((_, c, d, _, _), z)| {
+                let z = (z * scale).clamp(0.2, MAX_MONOCULAR_RANGE);
                 [0, 1, 2].map(|k| c[k] + z * d[k])
             })
             .collect();

@@ -306,11 +306,6 @@ impl Default for PriorTerms {
     }
 }
 
-/// Default iteration budget of a monocular main solve with the pose prior and the limbs started by
-/// [`seed_pose`] (without: [`crate::MONOCULAR_MAX_ITERATIONS`]). On the test set's four dev trials the
-/// means with both priors are 149.6 / 148.6 / 148.2 / 147.7 mm MPE at 18 / 20 / 22 / 25 iterations.
-pub const MONOCULAR_PRIOR_MAX_ITERATIONS: usize = 20;
-
 /// The coordinates [`seed_pose`] sets: neck, tail and legs (`x[9..28]`), which the monocular
 /// initialisation leaves at the zero pose. The trunk (`x[0..9]`: base pose and the front torso relative
 /// to it) stays as the initialisation placed it from the image.

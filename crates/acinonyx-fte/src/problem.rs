@@ -391,3 +391,61 @@ impl CostFunction for RigidSideSlip {
         r[0].is_finite()
     }
 }
+
+/// The ground plane seen by the lowest foot of one frame: with `h` the height above the ground plane of
+/// the lowest of the `feet` markers, residual `h/σ_below` when the foot is below the plane and
+/// `h/σ_above` when it is above. A foot never sinks into the ground (σ_below small), and in most frames
+/// of a run one foot stands on it (σ_above broad: the flight phases lift every foot). Parameter block:
+/// the frame's coordinates.
+///
+/// In a monocular reconstruction this is depth evidence wherever the camera sees the ground at an
+/// angle: along a viewing ray that points down, a body placed too far away has its feet below the
+/// plane. A camera low above the ground makes it weak, a high one strong.
+pub struct GroundContact {
+    /// Skeleton.
+    pub skeleton: Arc<Skeleton>,
+    /// The markers that can touch the ground.
+    pub feet: Vec<usize>,
+    /// Height of the ground plane (world z, m).
+    pub ground_z: f64,
+    /// σ (m) of a foot below the plane.
+    pub sigma_below: f64,
+    /// σ (m) of the lowest foot above the plane.
+    pub sigma_above: f64,
+}
+
+impl CostFunction for GroundContact {
+    fn num_residuals(&self) -> usize {
+        1
+    }
+    fn evaluate(&self, params: &[&[f64]], r: &mut [f64], jac: Option<&mut [Vec<f64>]>) -> bool {
+        let sk = &self.skeleton;
+        let p = sk.n_coords();
+        let n = self.feet.len();
+        let mut pos = vec![[0.0; 3]; n];
+        let mut fk = vec![];
+        if jac.is_some() {
+            fk = vec![0.0; 3 * n * p];
+            sk.markers_subset_with_jacobian(params[0], &self.feet, &mut pos, &mut fk);
+        } else {
+            pos = sk.markers_subset(params[0], &self.feet);
+        }
+        let Some(low) = (0..n).min_by(|&a, &b| pos[a][2].total_cmp(&pos[b][2])) else {
+            r[0] = 0.0;
+            return true;
+        };
+        let h = pos[low][2] - self.ground_z;
+        let s = if h < 0.0 {
+            self.sigma_below
+        } else {
+            self.sigma_above
+        };
+        r[0] = h / s;
+        if let Some(j) = jac {
+            for c in 0..p {
+                j[0][c] = fk[(3 * low + 2) * p + c] / s;
+            }
+        }
+        r[0].is_finite()
+    }
+}

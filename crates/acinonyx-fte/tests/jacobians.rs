@@ -5,8 +5,8 @@
 
 use acinonyx_camera::{Camera, ModelHint};
 use acinonyx_fte::problem::{
-    ConstantAcceleration, FrameMeasurements, MarkerTargets, Obs, RigidSideSlip, RigidTrunk,
-    SideSlip, SparseRows, BEHIND_CAMERA_RESIDUAL,
+    ConstantAcceleration, FrameMeasurements, GroundContact, MarkerTargets, Obs, RigidSideSlip,
+    RigidTrunk, SideSlip, SparseRows, BEHIND_CAMERA_RESIDUAL,
 };
 use acinonyx_model::{acinoset, cheetah24, Skeleton};
 use acinonyx_solver::{check_jacobians, CostFunction};
@@ -444,4 +444,34 @@ fn point_behind_a_camera_gives_the_constant_residual() {
     // And the whole block still differentiates correctly (the constant rows included).
     let err = check_jacobians(&cost, &[&q], STEP);
     assert!(err < TOL, "relative error {err:e}");
+}
+
+#[test]
+fn ground_contact_below_and_above_the_plane() {
+    let sk = Arc::new(cheetah24("jules"));
+    let feet: Vec<usize> = ["l_front_paw", "r_front_paw", "l_back_paw", "r_back_paw"]
+        .iter()
+        .map(|m| sk.marker_index(m).unwrap())
+        .collect();
+    let mut rng = StdRng::seed_from_u64(31);
+    for (trial, ground_z) in [-0.6, -0.3, 0.0, 0.3, 0.6].into_iter().enumerate() {
+        let q = random_pose(&sk, &mut rng, 0.4);
+        let cost = GroundContact {
+            skeleton: sk.clone(),
+            feet: feet.clone(),
+            ground_z,
+            sigma_below: 0.03,
+            sigma_above: 0.15,
+        };
+        let mut r = [0.0];
+        assert!(cost.evaluate(&[&q], &mut r, None));
+        let low = feet
+            .iter()
+            .map(|&m| sk.markers(&q)[m][2])
+            .fold(f64::INFINITY, f64::min);
+        let s = if low < ground_z { 0.03 } else { 0.15 };
+        assert!((r[0] - (low - ground_z) / s).abs() < 1e-12, "trial {trial}");
+        let err = check_jacobians(&cost, &[&q], STEP);
+        assert!(err < TOL, "trial {trial}: relative error {err:e}");
+    }
 }

@@ -197,21 +197,42 @@ impl Problem {
                     break;
                 }
             }
-            // Damped, active-set-reduced normal equations.
-            let system = DampedSystem {
-                symbolic,
-                llt: &sym_llt,
-                pat: &pat,
-                upper: &upper,
-                diag_pos: &diag_pos,
-                g: &g,
-                active: &active,
-            };
+            // Damped, active-set-reduced normal equations. A variable at its bound whose step points
+            // outwards (the coupling in H pushes it there although its own gradient does not) is held
+            // too and the system solved again, so that the projection does not cut the step of the
+            // variables it is coupled with (a projected-Newton active set); at most a few rounds.
+            let mut held = active.clone();
             let tf = Instant::now();
-            timing.factorisations += 1;
-            let step = system.solve(&mut ws, lambda, &mut h);
+            let mut step = None;
+            for _round in 0..4 {
+                let system = DampedSystem {
+                    symbolic,
+                    llt: &sym_llt,
+                    pat: &pat,
+                    upper: &upper,
+                    diag_pos: &diag_pos,
+                    g: &g,
+                    active: &held,
+                };
+                timing.factorisations += 1;
+                step = system.solve(&mut ws, lambda, &mut h);
+                let Some(delta) = &step else { break };
+                let mut more = false;
+                for k in 0..n {
+                    if !held[k]
+                        && ((self.x[k] <= self.lower[k] && delta[k] < 0.0)
+                            || (self.x[k] >= self.upper[k] && delta[k] > 0.0))
+                    {
+                        held[k] = true;
+                        more = true;
+                    }
+                }
+                if !more {
+                    break;
+                }
+            }
             timing.linear_solver += tf.elapsed().as_secs_f64();
-            let active_bounds = active.iter().filter(|&&a| a).count();
+            let active_bounds = held.iter().filter(|&&a| a).count();
             let Some(delta) = step else {
                 lambda *= 10.0;
                 let info = IterationInfo {

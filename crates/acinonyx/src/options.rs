@@ -42,7 +42,8 @@ pub struct ReconstructOptions {
     pub fps: Option<f64>,
     /// Likelihood threshold: points at or below it are ignored (points without likelihood are kept).
     pub likelihood: f64,
-    /// Iteration budget of the main solve; default [`acinonyx_fte::default_max_iterations`].
+    /// Iteration cap of the main solve; default [`acinonyx_fte::default_max_iterations`] (the solve
+    /// stops on convergence well before it).
     pub max_iterations: Option<usize>,
     /// For points without likelihood: after a first solve, drop those reprojecting farther (px) and
     /// solve again.
@@ -57,6 +58,10 @@ pub struct ReconstructOptions {
     pub no_motion_prior: bool,
     /// Warm start from a states.csv instead of the data-driven initialisation.
     pub init_states: Option<PathBuf>,
+    /// With one camera: the apparent lengths that place the initialisation in depth.
+    pub mono_depth: acinonyx_fte::MonocularDepth,
+    /// With one camera: the ground term's σ below and above the ground plane (m); None = off.
+    pub ground: Option<(f64, f64)>,
 }
 
 impl Default for ReconstructOptions {
@@ -77,6 +82,8 @@ impl Default for ReconstructOptions {
             no_pose_prior: false,
             no_motion_prior: false,
             init_states: None,
+            mono_depth: acinonyx_fte::MonocularDepth::default(),
+            ground: None,
         }
     }
 }
@@ -120,6 +127,11 @@ impl ReconstructOptions {
                 "--side-slip must be a finite σ ≥ 0 (m/s), got {}",
                 self.side_slip
             );
+        }
+        if let Some((below, above)) = self.ground {
+            if !(below.is_finite() && below > 0.0 && above.is_finite() && above > 0.0) {
+                bail!("--ground-sigma: expected two σ > 0 (m, below and above the ground plane), got {below},{above}");
+            }
         }
         if self.method == Method::Tri {
             let fte_only = [

@@ -57,6 +57,8 @@ pub fn reconstruct(
     let mut options = Options {
         likelihood_threshold: opts.likelihood,
         monocular_side_slip: (opts.side_slip > 0.0).then_some(opts.side_slip),
+        monocular_depth: opts.mono_depth,
+        monocular_ground: opts.ground,
         ..Default::default()
     };
     // One camera with the pose prior (and no warm start): the limbs start in the prior's mode.
