@@ -28,6 +28,10 @@ enum Command {
     Evaluate(acinonyx_eval::EvaluateArgs),
     /// Detect foot contacts of a reconstruction as the monocular paper does; writes its contact JSON.
     Contacts(acinonyx_dynamics::ContactsArgs),
+    /// Redo an output folder's report.html (the 3-D report page) from the files in it.
+    Report(acinonyx_report::ReportArgs),
+    /// Write an output folder's marker trajectories as TRC, C3D, NPY or Anipose pose-3d CSV.
+    Export(acinonyx_export::ExportArgs),
     /// Print a skeleton (built-in or file) in the documented TOML format.
     Skeleton(SkeletonArgs),
     /// Simulate the rotating-camera rig in closed loop and measure capture yield.
@@ -126,6 +130,13 @@ struct ReconstructArgs {
     /// Skip the SVG plots.
     #[arg(long)]
     no_plots: bool,
+    /// Also write exports into the output folder: trc (positions.trc), c3d (positions.c3d), npy
+    /// (positions.npy), anipose-csv (pose-3d.csv); several separated by commas.
+    #[arg(long, value_enum, value_delimiter = ',')]
+    export: Vec<acinonyx_export::Format>,
+    /// Length unit of the exports (default: mm for trc, c3d and anipose-csv; m for npy).
+    #[arg(long, value_enum)]
+    export_units: Option<acinonyx_export::Units>,
 }
 
 fn main() {
@@ -135,6 +146,8 @@ fn main() {
         Command::Demo(a) => demo::run(&a),
         Command::Evaluate(a) => acinonyx_eval::run_evaluate(&a),
         Command::Contacts(a) => acinonyx_dynamics::run_contacts(&a),
+        Command::Report(a) => acinonyx_report::run_report(&a),
+        Command::Export(a) => acinonyx_export::run_export(&a),
         Command::Skeleton(a) => {
             acinonyx::load_skeleton(&a.name, a.animal.as_deref()).map(|s| print!("{}", s.to_toml()))
         }
@@ -193,7 +206,7 @@ fn reconstruct(a: &ReconstructArgs) -> Result<acinonyx::Reconstruction> {
             "warning: no TrueType font found (set ACINONYX_FONT to a .ttf file); plots skipped"
         );
     }
-    rec.write(&a.out, !a.no_plots)?;
+    rec.write_with_exports(&a.out, !a.no_plots, &a.export, a.export_units)?;
     let s = &rec.summary;
     if let Some(p) = s.get("outlier_pass").filter(|p| !p.is_null()) {
         eprintln!(

@@ -24,8 +24,8 @@ pub mod index;
 pub mod results;
 pub mod scene;
 
-pub use cli::{run_report, ReportArgs};
+pub use cli::{run_report, write_report, ReportArgs};
 pub use html::render;
 pub use index::{write_index, IndexRow};
-pub use results::{Observation, Results, Table};
+pub use results::{observations_csv, parse_table, read_table, Observation, Results, Table};
 pub use scene::{skeleton_links, Scene};

@@ -145,12 +145,18 @@ pub fn observations_csv(obs: &[Observation], cameras: &[String], markers: &[Stri
     s
 }
 
-fn reader(path: &Path) -> Result<csv::Reader<std::fs::File>> {
-    let f = std::fs::File::open(path).with_context(|| format!("{}: cannot read", path.display()))?;
-    Ok(csv::ReaderBuilder::new().has_headers(true).from_reader(f))
+fn reader(path: &Path) -> Result<csv::Reader<std::io::Cursor<Vec<u8>>>> {
+    let bytes = std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?;
+    Ok(reader_of(bytes))
 }
 
-fn header(path: &Path, r: &mut csv::Reader<std::fs::File>, want: &[&str]) -> Result<Vec<usize>> {
+fn reader_of(bytes: Vec<u8>) -> csv::Reader<std::io::Cursor<Vec<u8>>> {
+    csv::ReaderBuilder::new()
+        .has_headers(true)
+        .from_reader(std::io::Cursor::new(bytes))
+}
+
+fn header<R: std::io::Read>(path: &Path, r: &mut csv::Reader<R>, want: &[&str]) -> Result<Vec<usize>> {
     let h = r
         .headers()
         .with_context(|| format!("{}: line 1: unreadable header", path.display()))?
@@ -257,7 +263,12 @@ fn read_observations(path: &Path, cameras: &[String], markers: &[String]) -> Res
 
 /// Read a per-frame table: a `frame` column and numeric columns (empty = missing).
 pub fn read_table(path: &Path) -> Result<Table> {
-    let mut r = reader(path)?;
+    parse_table(path, std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?)
+}
+
+/// [`read_table`] of a file's bytes; `path` names it in errors.
+pub fn parse_table(path: &Path, bytes: Vec<u8>) -> Result<Table> {
+    let mut r = reader_of(bytes);
     let fi = header(path, &mut r, &["frame"])?[0];
     let h = r.headers()?.clone();
     let cols: Vec<usize> = (0..h.len()).filter(|&i| i != fi).collect();

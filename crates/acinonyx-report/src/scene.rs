@@ -17,6 +17,9 @@ pub struct Scene {
     pub markers: Vec<String>,
     /// Pairs of marker indices joined by a stick in the drawing.
     pub links: Vec<[usize; 2]>,
+    /// Height of the ground plane (world z, m), where the page draws its grid.
+    #[serde(default)]
+    pub ground_z: f64,
 }
 
 impl Scene {
@@ -34,6 +37,9 @@ impl Scene {
                     s.markers.len()
                 );
             }
+        }
+        if !s.ground_z.is_finite() {
+            anyhow::bail!("{}: ground_z is not a finite number", path.display());
         }
         for c in &s.cameras {
             c.validate()

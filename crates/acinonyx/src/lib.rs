@@ -25,6 +25,7 @@
 pub mod options;
 pub mod output;
 pub mod plots;
+pub mod report;
 pub mod run;
 pub mod states;
 pub mod trial;

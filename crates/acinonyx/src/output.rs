@@ -27,7 +27,24 @@ pub const OUTPUT_FILES: &[&str] = &[
     "torques.svg",
     "grf.svg",
     "report.html",
+    "scene.json",
+    "reprojection.csv",
+    "positions.trc",
+    "positions.c3d",
+    "positions.npy",
+    "pose-3d.csv",
 ];
+
+/// The file name an export gets in an output folder (`reconstruct --export`).
+pub fn export_file_name(format: acinonyx_export::Format) -> &'static str {
+    use acinonyx_export::Format;
+    match format {
+        Format::Trc => "positions.trc",
+        Format::C3d => "positions.c3d",
+        Format::Npy => "positions.npy",
+        Format::AniposeCsv => "pose-3d.csv",
+    }
+}
 
 /// `frame,marker,x,y,z` in metres.
 pub fn positions_csv(frames: &[i64], markers: &[String], pos: &[Vec<Option<[f64; 3]>>]) -> String {
@@ -83,9 +100,21 @@ pub fn states_csv(frames: &[i64], names: &[String], q: &[Vec<f64>]) -> Result<St
 }
 
 impl Reconstruction {
-    /// Every output file of this run, rendered: positions.csv, states.csv (FTE), summary.json and, with
-    /// `plots` (and a font), reprojection.svg and trajectory.svg.
+    /// Every output file of this run, rendered: positions.csv, states.csv (FTE), uncertainty.csv,
+    /// reprojection.csv, scene.json, summary.json, report.html and, with `plots` (and a font),
+    /// reprojection.svg and trajectory.svg.
     pub fn files(&self, plots: bool) -> Result<Vec<(String, Vec<u8>)>> {
+        self.files_with_exports(plots, &[], None)
+    }
+
+    /// [`Reconstruction::files`] and the exports in `exports` ([`export_file_name`]), in `units` (or each
+    /// format's default).
+    pub fn files_with_exports(
+        &self,
+        plots: bool,
+        exports: &[acinonyx_export::Format],
+        units: Option<acinonyx_export::Units>,
+    ) -> Result<Vec<(String, Vec<u8>)>> {
         let mut files = vec![(
             "positions.csv".to_string(),
             positions_csv(&self.frames, &self.markers, &self.positions).into_bytes(),
@@ -112,15 +141,39 @@ impl Reconstruction {
             ));
         }
         files.push((
+            "reprojection.csv".into(),
+            acinonyx_report::observations_csv(&self.observations, &self.cameras, &self.markers)
+                .into_bytes(),
+        ));
+        files.push(("scene.json".into(), self.scene.to_json().into_bytes()));
+        files.push((
             "summary.json".into(),
             serde_json::to_vec_pretty(&self.summary)?,
         ));
+        let results = self.results(&files);
+        for &f in exports {
+            let bytes = acinonyx_export::export(&results, f, units.unwrap_or(f.default_units()))?;
+            files.push((export_file_name(f).into(), bytes));
+        }
+        let page = acinonyx_report::render(&results);
+        files.push(("report.html".into(), page.into_bytes()));
         Ok(files)
     }
 
     /// Render every output file and write them into `dir` all-or-nothing ([`write_folder`]).
     pub fn write(&self, dir: &Path, plots: bool) -> Result<()> {
         write_folder(dir, &self.files(plots)?)
+    }
+
+    /// [`Reconstruction::write`] with exports ([`Reconstruction::files_with_exports`]).
+    pub fn write_with_exports(
+        &self,
+        dir: &Path,
+        plots: bool,
+        exports: &[acinonyx_export::Format],
+        units: Option<acinonyx_export::Units>,
+    ) -> Result<()> {
+        write_folder(dir, &self.files_with_exports(plots, exports, units)?)
     }
 }
 

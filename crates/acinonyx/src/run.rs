@@ -41,6 +41,10 @@ pub struct Reconstruction {
     pub uncertainty: Vec<Vec<Option<[f64; 6]>>>,
     /// Everything summary.json holds.
     pub summary: Value,
+    /// Cameras as used, stick figure, ground (scene.json; for the report).
+    pub scene: acinonyx_report::Scene,
+    /// Every used observation's reprojection error by frame (reprojection.csv; for the report).
+    pub observations: Vec<acinonyx_report::Observation>,
 }
 
 /// Run the reconstruction `opts.method` on a loaded trial. `progress` is called after every solver
@@ -123,6 +127,7 @@ pub fn reconstruct(
         None => json!({"median": null, "mean": null, "p90": null, "n": 0, "per_camera": per_cam}),
     };
     let frames = input.frames.clone();
+    let observations = crate::report::observations(input, &positions, opts.likelihood);
     let obj = summary.as_object_mut().expect("summary is an object");
     obj.insert("trial".into(), json!(trial.trial.dir.display().to_string()));
     obj.insert("skeleton".into(), json!(skeleton.name()));
@@ -159,6 +164,8 @@ pub fn reconstruct(
         reprojection: errs,
         uncertainty,
         summary,
+        scene: crate::report::scene(input),
+        observations,
     })
 }
 
