@@ -259,7 +259,7 @@
   function summary() {
     const s = D.summary || {}, r = s.reprojection_px || {}, fr = s.frames || {};
     const rows = [["trial", s.trial], ["method", s.method], ["skeleton", s.skeleton], ["animal", s.animal],
-      ["cameras", (s.cameras || []).join(", ")], ["frames", fr.start !== undefined ? fr.start + "–" + fr.end + " (" + fr.count + ")" : F],
+      ["cameras", (s.cameras || []).join(", ") || null], ["frames", fr.start !== undefined ? fr.start + "–" + fr.end + " (" + fr.count + ")" : F],
       ["fps", s.fps], ["iterations", s.iterations], ["stop reason", s.stop_reason], ["initial cost", s.initial_cost],
       ["final cost", s.final_cost], ["observations used", s.observations_used],
       ["reprojection median / mean / p90 (px)", [r.median, r.mean, r.p90].map(fmt).join(" / ")],
