@@ -40,7 +40,14 @@ pub fn parse_dlc_h5(
     bytes: Vec<u8>,
     image_size: Option<[u32; 2]>,
 ) -> Result<Detections2d> {
-    let bounds = PixelBounds::for_image(image_size);
+    let n_bytes = bytes.len() as u64;
+    let file = open_limited(path, bytes)?;
+    parse_dlc_file(path, &file, n_bytes, image_size)
+}
+
+/// Opens an HDF5 file's bytes with every declared size held to [`decoded_limit`] of the real size, and refuses a
+/// file shorter than its superblock says.
+pub(crate) fn open_limited(path: &Path, bytes: Vec<u8>) -> Result<Hdf5File> {
     let h5err =
         |object: &str, e: hdf5_reader::error::Error| IoError::hdf5(path, object, e.to_string());
     let n_bytes = bytes.len() as u64;
@@ -64,6 +71,20 @@ pub fn parse_dlc_h5(
             ),
         ));
     }
+    Ok(file)
+}
+
+/// [`parse_dlc_h5`] of an opened file of `n_bytes` bytes.
+pub(crate) fn parse_dlc_file(
+    path: &Path,
+    file: &Hdf5File,
+    n_bytes: u64,
+    image_size: Option<[u32; 2]>,
+) -> Result<Detections2d> {
+    let bounds = PixelBounds::for_image(image_size);
+    let h5err =
+        |object: &str, e: hdf5_reader::error::Error| IoError::hdf5(path, object, e.to_string());
+    let limit = decoded_limit(n_bytes);
     let root = file.root_group().map_err(|e| h5err("/", e))?;
     let (groups, _) = root.member_names().map_err(|e| h5err("/", e))?;
     // The DataFrame's key: DeepLabCut's, else the only group in the file.
@@ -229,7 +250,7 @@ pub fn parse_dlc_h5(
 
 /// Refuses a dataset that declares `rows` rows of `row_bytes` each when that is more than `limit` bytes, before
 /// anything is allocated for it.
-fn check_declared(
+pub(crate) fn check_declared(
     path: &Path,
     object: &str,
     rows: u64,

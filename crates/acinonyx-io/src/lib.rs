@@ -1,8 +1,9 @@
 //! Readers for the inputs of the acinonyx FTE engine: 2D detections (DeepLabCut CSV/HDF5 and a long CSV),
 //! AcinoSet scene calibrations, trial metadata and whole trial folders.
 //!
-//! The crate returns plain data (`f64` arrays, names, frame numbers) and depends on no other acinonyx crate;
-//! conversion into camera models and skeletons happens downstream. Every reader validates its input and reports
+//! The crate returns plain data (`f64` arrays, names, frame numbers); of the other acinonyx crates it uses only
+//! `acinonyx-camera`'s calibration.toml parser (converted back to raw K, d, R, t); conversion into camera models
+//! and skeletons happens downstream. Every reader validates its input and reports
 //! problems as an [`IoError`] naming the file and the line, column, JSON field or HDF5 object concerned. No
 //! reader panics on malformed input, and no NaN leaves the crate: missing detections are `None`.
 //!
@@ -23,6 +24,12 @@
 //! MultiIndex `block0_items_level<i>` / `block0_items_label<i>`) is read too. NaN means "not detected";
 //! a file shorter than its superblock's end-of-file address is reported as truncated.
 //!
+//! **SLEAP analysis HDF5** ([`read_sleap_h5`]): `tracks` (SLEAP's layout track × xy × node × frame, or the
+//! axes a dataset's JSON `dims` attribute names), `node_names` (matched to markers by name as DeepLabCut's body
+//! parts are), `point_scores` (the likelihoods, clamped to [0, 1]; NaN = unknown), `track_occupancy` (a frame is
+//! present where the track occupies it). Row i of the frame axis is video frame i. One track is read: the first
+//! unless another is asked for ([`TrialOptions::track`]).
+//!
 //! **Long points CSV** ([`read_points_csv`]): header `frame,marker,x,y[,likelihood]` (any column order; other
 //! columns ignored), one row per (frame, marker). Empty or `NaN` x, y = no point; without a likelihood
 //! column every likelihood is `None` (unknown confidence). Frames or markers absent from the file are `None`.
@@ -37,10 +44,16 @@
 //! orthonormality of `r` (det +1, within [`ROTATION_TOL`]) are checked. [`find_scene`] implements AcinoSet's
 //! lookup of `extrinsic_calib/<n>_cam_scene*.json` in the trial folder and its parents.
 //!
+//! **Anipose / Pose2Sim calibration.toml** ([`read_calibration`]): one table per camera with `name`, `size`,
+//! `matrix`, `distortions`, `rotation` (Rodrigues), `translation` (in the board's unit, [`CalibrationUnits`]:
+//! mm by default, Anipose's convention; Pose2Sim writes m) and optionally `fisheye`. [`find_calibration`]:
+//! `calibration.toml` or `calibration/calibration.toml` in the trial folder or a parent.
+//!
 //! **Trial folder** ([`load_trial`]): optional `metadata.json` ([`TrialMetadata`]), 2D files in `dlc/` (one per
-//! camera; `.h5` preferred over a `.csv` of the same stem unless [`TrialOptions::prefer`] says otherwise) or
-//! `points2d/<camera>.csv`, and the scene. metadata.json's `cameras` list, when given, names the scene's cameras
-//! in order and the files are matched to it by name; without it `cam<k>` is scene camera `k − 1`.
+//! camera; `.h5` preferred over a `.csv` of the same stem unless [`TrialOptions::prefer`] says otherwise),
+//! `sleap/<camera>.analysis.h5`, Anipose's `pose-2d/<camera>.h5|.csv` or `points2d/<camera>.csv`, and the
+//! scene. metadata.json's `cameras` list (or a calibration.toml's camera names), when given, names the scene's
+//! cameras in order and the files are matched to it by name; without it `cam<k>` is scene camera `k − 1`.
 //!
 //! **Text and limits.** Every text file may be UTF-8 with or without a byte-order mark, with any line endings
 //! (LF, CRLF, lone CR, mixed): errors give the physical line. Frame numbers are stored sparsely (only the rows
@@ -49,12 +62,19 @@
 //! read time ([`PixelBounds`], [`MAX_TRANSLATION_M`], …); an HDF5 file's declared sizes are held to
 //! [`decoded_limit`] of its real size before anything is allocated. The `parse_*` functions read from bytes.
 mod csv_formats;
+mod calibration;
 mod detections;
 mod error;
 mod h5;
 mod limits;
 mod scene;
+mod sleap;
 mod trial;
+
+pub use calibration::{
+    find_calibration, is_calibration_toml, parse_calibration, read_calibration, CalibrationUnits,
+};
+pub use sleap::{parse_sleap_h5, read_sleap_h5};
 
 pub use csv_formats::{parse_dlc_csv, parse_points_csv, read_dlc_csv, read_points_csv};
 pub use detections::{Detections2d, MarkerTrack, Point2};
@@ -72,7 +92,8 @@ use std::path::Path;
 /// HDF5 file signature.
 const HDF5_MAGIC: &[u8; 8] = b"\x89HDF\r\n\x1a\n";
 
-/// Reads a 2D detections file of any supported format: `.h5`/`.hdf5` → [`read_dlc_h5`]; `.csv` → [`read_dlc_csv`]
+/// Reads a 2D detections file of any supported format: `.h5`/`.hdf5` → [`read_sleap_h5`] (first track) when the
+/// file holds `tracks` and `node_names`, else [`read_dlc_h5`]; `.csv` → [`read_dlc_csv`]
 /// if the first cell is `scorer`, else [`read_points_csv`]; other extensions are sniffed by content.
 pub fn read_detections(path: impl AsRef<Path>) -> Result<Detections2d> {
     read_detections_in(path, None)
@@ -94,12 +115,28 @@ pub fn parse_detections(
     bytes: Vec<u8>,
     image_size: Option<[u32; 2]>,
 ) -> Result<Detections2d> {
+    parse_detections_track(path, bytes, image_size, 0)
+}
+
+/// [`parse_detections`] reading track `track` of a SLEAP file (other formats hold one animal and ignore it).
+pub fn parse_detections_track(
+    path: &Path,
+    bytes: Vec<u8>,
+    image_size: Option<[u32; 2]>,
+    track: usize,
+) -> Result<Detections2d> {
     let ext = path
         .extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase())
         .unwrap_or_default();
     if matches!(ext.as_str(), "h5" | "hdf5" | "hdf") || bytes.starts_with(HDF5_MAGIC) {
-        return parse_dlc_h5(path, bytes, image_size);
+        let n_bytes = bytes.len() as u64;
+        let file = h5::open_limited(path, bytes)?;
+        return if sleap::is_sleap(&file) {
+            sleap::parse_sleap_file(path, &file, n_bytes, image_size, track)
+        } else {
+            h5::parse_dlc_file(path, &file, n_bytes, image_size)
+        };
     }
     let head = &bytes[..bytes.len().min(64)];
     let text = String::from_utf8_lossy(head);

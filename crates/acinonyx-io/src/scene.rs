@@ -24,6 +24,12 @@ pub struct SceneCamera {
     pub r: [[f64; 3]; 3],
     /// World→camera translation, m.
     pub t: [f64; 3],
+    /// Image size `[width, height]`, px (a scene JSON's one `camera_resolution`; calibration.toml's per-camera
+    /// `size`).
+    pub resolution: [u32; 2],
+    /// The lens model the file states: `Some(true)` fisheye, `Some(false)` pinhole (calibration.toml's
+    /// `fisheye` flag or aniposelib's default), `None` = by the number of coefficients (AcinoSet: 4 = fisheye).
+    pub fisheye: Option<bool>,
 }
 
 /// A multi-camera calibration.
@@ -31,10 +37,13 @@ pub struct SceneCamera {
 pub struct Scene {
     /// File it was read from.
     pub path: PathBuf,
-    /// Image size `[width, height]` in pixels (`camera_resolution`).
+    /// Image size `[width, height]` in pixels (`camera_resolution`; for a calibration.toml the first camera's,
+    /// each camera's own is [`SceneCamera::resolution`]).
     pub resolution: [u32; 2],
-    /// Cameras; index i ↔ `cam{i+1}`.
+    /// Cameras; index i ↔ `cam{i+1}` (or ↔ `names[i]`).
     pub cameras: Vec<SceneCamera>,
+    /// The cameras' names when the file gives them (calibration.toml's `name` entries), in camera order.
+    pub names: Option<Vec<String>>,
 }
 
 /// Parses a JSON file into a value (UTF-8, with or without a byte-order mark); syntax errors report the
@@ -305,16 +314,24 @@ fn scene_from_json(path: &Path, doc: Value) -> Result<Scene> {
                 ),
             ));
         }
-        cameras.push(SceneCamera { k, d, r, t });
+        cameras.push(SceneCamera {
+            k,
+            d,
+            r,
+            t,
+            resolution,
+            fisheye: None,
+        });
     }
     Ok(Scene {
         path: path.to_path_buf(),
         resolution,
         cameras,
+        names: None,
     })
 }
 
-fn check_rotation(r: &[[f64; 3]; 3]) -> std::result::Result<(), String> {
+pub(crate) fn check_rotation(r: &[[f64; 3]; 3]) -> std::result::Result<(), String> {
     let mut worst: f64 = 0.0;
     for i in 0..3 {
         for k in 0..3 {

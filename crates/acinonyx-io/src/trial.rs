@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 
 use serde_json::Value;
 
+use crate::calibration::{find_calibration, is_calibration_toml, read_calibration, CalibrationUnits};
 use crate::detections::Detections2d;
 use crate::error::{IoError, Result};
 use crate::limits::{MAX_FPS, MAX_FRAME_GAP, MAX_HEIGHT_M};
@@ -208,6 +209,10 @@ pub struct TrialOptions {
     pub cameras: Option<Vec<String>>,
     /// h5 or csv when both exist.
     pub prefer: DlcPreference,
+    /// The track of a SLEAP file to read (0 = the first, the default).
+    pub track: Option<usize>,
+    /// The unit of a calibration.toml's translations (default mm, Anipose's convention).
+    pub calibration_units: CalibrationUnits,
 }
 
 /// A loaded, validated trial.
@@ -400,36 +405,50 @@ fn detection_files(dir: &Path, prefer: DlcPreference) -> Result<Vec<(String, Pat
     };
     let dlc = dir.join("dlc");
     let pts = dir.join("points2d");
-    let mut files: Vec<(String, PathBuf)> = if dlc.is_dir() {
-        // One file per stem: the preferred extension when both exist.
+    let sleap = dir.join("sleap");
+    let pose = dir.join("pose-2d");
+    // One file per stem: the preferred extension when both exist.
+    let one_per_stem = |sub: &Path| -> Result<Vec<(String, PathBuf)>> {
         let mut by_stem: BTreeMap<String, Vec<(String, PathBuf)>> = BTreeMap::new();
-        for (stem, ext, p) in list(&dlc, &["h5", "csv"])? {
+        for (stem, ext, p) in list(sub, &["h5", "csv"])? {
             by_stem.entry(stem).or_default().push((ext, p));
         }
         let want = match prefer {
             DlcPreference::H5 => "h5",
             DlcPreference::Csv => "csv",
         };
-        by_stem
+        Ok(by_stem
             .into_iter()
             .map(|(stem, mut v)| {
                 v.sort_by_key(|(ext, _)| ext != want);
                 (stem, v.swap_remove(0).1)
             })
-            .collect()
+            .collect())
+    };
+    let (sub, mut files): (PathBuf, Vec<(String, PathBuf)>) = if dlc.is_dir() {
+        (dlc.clone(), one_per_stem(&dlc)?)
+    } else if sleap.is_dir() {
+        // `<camera>.analysis.h5`: the camera is the stem without `.analysis`.
+        let files = list(&sleap, &["h5"])?
+            .into_iter()
+            .map(|(s, _, p)| (s.strip_suffix(".analysis").unwrap_or(&s).to_string(), p))
+            .collect();
+        (sleap, files)
+    } else if pose.is_dir() {
+        (pose.clone(), one_per_stem(&pose)?)
     } else if pts.is_dir() {
-        list(&pts, &["csv"])?
+        let files = list(&pts, &["csv"])?
             .into_iter()
             .map(|(s, _, p)| (s, p))
-            .collect()
+            .collect();
+        (pts, files)
     } else {
         return Err(IoError::trial(
             dir,
-            "no 2D detections: expected a `dlc/` or `points2d/` folder",
+            "no 2D detections: expected a `dlc/`, `sleap/`, `pose-2d/` or `points2d/` folder",
         ));
     };
     if files.is_empty() {
-        let sub = if dlc.is_dir() { dlc } else { pts };
         return Err(IoError::trial(&sub, "no detection files (*.h5 / *.csv)"));
     }
     files.sort_by_key(|(stem, _)| natural_key(stem));
@@ -533,8 +552,15 @@ fn files_by_number(dir: &Path, files: Vec<(String, PathBuf)>) -> Result<Vec<Came
 
 /// Reads the detections file of one camera, by extension and content (see [`crate::read_detections`]), its
 /// points held to the image.
-fn read_camera(path: &Path, image_size: [u32; 2]) -> Result<Detections2d> {
-    crate::read_detections_in(path, Some(image_size))
+fn read_camera(path: &Path, image_size: [u32; 2], track: usize) -> Result<Detections2d> {
+    let bytes = crate::csv_formats::read_bytes(path)?;
+    crate::parse_detections_track(path, bytes, Some(image_size), track)
+}
+
+/// Whether a trial folder is laid out as an Anipose project (`pose-2d/`), whose calibration is a
+/// calibration.toml.
+fn is_anipose(dir: &Path) -> bool {
+    dir.join("pose-2d").is_dir()
 }
 
 /// Loads a trial folder: optional `metadata.json`, one 2D file per camera from `dlc/` (`.h5` preferred over a
