@@ -14,15 +14,15 @@
 //! * undistortion to normalised coordinates ([`Camera::undistort`], Newton with a convergence check);
 //! * triangulation: multi-view DLT ([`triangulate_dlt`]) and the AcinoSet TRI pairwise baseline
 //!   ([`triangulate_pairwise`]);
-//! * construction from OpenCV-style K, d, R, t with validation ([`Camera::from_kdrt`]) and Anipose
-//!   `calibration.toml` reading/writing ([`anipose`]).
+//! * construction from OpenCV-style K, d, R, t with validation ([`Camera::from_kdrt`]); Rodrigues vectors
+//!   ([`rodrigues`]). Calibration files (AcinoSet scene JSON, Anipose `calibration.toml`) are read by
+//!   `acinonyx-io`.
 //!
 //! Conventions (fte-reference.md §1): world → camera extrinsics, camera centre C = −Rᵀt, pixel origin at
 //! the top-left pixel with x right and y down, on the raw (distorted) image.
 
 #![warn(missing_docs)]
 
-pub mod anipose;
 mod camera;
 mod lens;
 pub mod rodrigues;

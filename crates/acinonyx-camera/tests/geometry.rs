@@ -1,8 +1,7 @@
-//! Triangulation, rotating-camera extrinsics, construction/validation, Rodrigues and calibration.toml.
+//! Triangulation, rotating-camera extrinsics, construction/validation and Rodrigues vectors.
 
 #![allow(clippy::needless_range_loop)] // matrix-index loops read like the formulas
 
-use acinonyx_camera::anipose::{read_calibration_toml, write_calibration_toml};
 use acinonyx_camera::rodrigues::{matrix_to_rvec, rvec_to_matrix};
 use acinonyx_camera::{
     ry_passive, triangulate_dlt, triangulate_pairwise, Camera, CameraError, Distortion, Extrinsics,
@@ -470,85 +469,6 @@ fn rodrigues_at_pi() {
         assert!(d < 1e-7, "{rv:?} -> {back:?}");
     }
     assert_eq!(matrix_to_rvec(&ry_passive(0.0)), [0.0; 3]);
-}
-
-#[test]
-fn calibration_toml_round_trip() {
-    let cams = ring();
-    let text = write_calibration_toml(&cams, 0.001).unwrap();
-    assert!(
-        text.contains("[cam_0]") && text.contains("[cam_5]") && text.contains("fisheye = true"),
-        "{text}"
-    );
-    let back = read_calibration_toml(&text, 0.001, ModelHint::Pinhole).unwrap();
-    assert_eq!(back.len(), cams.len());
-    for (a, b) in cams.iter().zip(&back) {
-        assert_eq!(a.name, b.name);
-        assert_eq!(a.resolution, b.resolution);
-        assert_eq!(a.intrinsics, b.intrinsics);
-        assert_eq!(a.distortion, b.distortion);
-        let (ea, eb) = (ext_of(a), ext_of(b));
-        for i in 0..3 {
-            assert!((ea.t[i] - eb.t[i]).abs() < 1e-12);
-            for j in 0..3 {
-                assert!((ea.r[i][j] - eb.r[i][j]).abs() < 1e-12);
-            }
-        }
-    }
-    // translations are written in the caller's unit (mm here)
-    let t0 = ext_of(&cams[0]).t;
-    let table: toml::Table = text.parse().unwrap();
-    let tw = table["cam_0"]["translation"].as_array().unwrap()[2]
-        .as_float()
-        .unwrap();
-    assert!((tw - t0[2] * 1000.0).abs() < 1e-9);
-    // per-frame poses cannot be written
-    let mut moving = cams[0].clone();
-    moving.pose = Pose::PerFrame {
-        frames: vec![0],
-        extrinsics: vec![*ext_of(&cams[0])],
-    };
-    assert!(write_calibration_toml(&[moving], 1.0).is_err());
-}
-
-#[test]
-fn calibration_toml_anipose_sample() {
-    // aniposelib layout (integers where numpy wrote whole numbers), translation in mm, 12 cameras order.
-    let mut text = String::new();
-    for i in [10, 2, 0, 1] {
-        text += &format!(
-            "[cam_{i}]\nname = \"C{i}\"\nsize = [ 1920, 1080,]\nmatrix = [ [ 1500.0, 0.0, 960], [ 0.0, 1500.0, 540.0,], [ 0, 0, 1],]\n\
-             distortions = [ -0.1, 0.01, 0.0, 0.0, 0.0,]\nrotation = [ 0.0, {}, 0.0,]\ntranslation = [ 100.0, 0, 2000.0,]\n\n",
-            0.1 * i as f64
-        );
-    }
-    text += "[metadata]\nadjusted = true\nerror = 0.42\n";
-    let cams = read_calibration_toml(&text, 0.001, ModelHint::Pinhole).unwrap();
-    let names: Vec<_> = cams.iter().map(|c| c.name.as_str()).collect();
-    assert_eq!(names, ["C0", "C1", "C2", "C10"]);
-    assert!(matches!(cams[0].distortion, Distortion::RadTan { k1, .. } if k1 == -0.1));
-    assert_eq!(ext_of(&cams[0]).t, [0.1, 0.0, 2.0]);
-    assert_eq!(cams[3].resolution, [1920, 1080]);
-
-    let bad = text.replace("translation = [ 100.0, 0, 2000.0,]\n\n[cam_2]", "\n[cam_2]");
-    let msg = read_calibration_toml(&bad, 0.001, ModelHint::Pinhole)
-        .unwrap_err()
-        .to_string();
-    assert!(
-        msg.contains("[cam_10].translation") && msg.contains("missing"),
-        "{msg}"
-    );
-    let bad = text.replacen("size = [ 1920, 1080,]", "size = [ 1920.5, 1080,]", 1);
-    let msg = read_calibration_toml(&bad, 0.001, ModelHint::Pinhole)
-        .unwrap_err()
-        .to_string();
-    assert!(msg.contains("[cam_10].size"), "{msg}");
-    assert!(read_calibration_toml("[metadata]\nx = 1\n", 1.0, ModelHint::Auto).is_err());
-    assert!(read_calibration_toml(&text, 0.0, ModelHint::Auto).is_err());
-    assert!(read_calibration_toml("[cam_0\n", 1.0, ModelHint::Auto)
-        .unwrap_err()
-        .to_string()
-        .contains("TOML"));
 }
 
 #[test]

@@ -10,7 +10,8 @@ use std::path::PathBuf;
 /// acinonyx — 3-D skeleton trajectories of running animals from 2-D keypoints (DeepLabCut, SLEAP).
 ///
 /// Start with `acinonyx demo` (no data needed). Reconstruct a trial folder (metadata.json +
-/// extrinsic_calib/ + dlc/ or points2d/) with `acinonyx reconstruct TRIAL --out DIR`.
+/// extrinsic_calib/ + dlc/ or points2d/, SLEAP's sleap/, or an Anipose trial's calibration.toml + pose-2d/)
+/// with `acinonyx reconstruct TRIAL --out DIR`, a whole project with `acinonyx batch PROJECT --out DIR`.
 #[derive(Parser, Debug)]
 #[command(name = "acinonyx", version, about, long_about = None)]
 struct Cli {
@@ -22,6 +23,8 @@ struct Cli {
 enum Command {
     /// Reconstruct a trial: fit the skeleton to every 2-D keypoint of every frame at once (FTE).
     Reconstruct(ReconstructArgs),
+    /// Reconstruct every trial folder under a project (resumable, in parallel, sharded for a cluster).
+    Batch(BatchArgs),
     /// Synthesise a galloping cheetah seen by a ring of cameras, reconstruct it and score it against truth.
     Demo(demo::DemoArgs),
     /// Compare an estimate with a reference trajectory (MPE, MPJPE, CVE as the monocular paper codes them).
@@ -66,12 +69,45 @@ enum Method {
 
 #[derive(clap::Args, Debug)]
 struct ReconstructArgs {
-    /// Trial folder: metadata.json (optional), extrinsic_calib/ here or in a parent folder, and dlc/ (DeepLabCut
-    /// .h5 or .csv per camera) or points2d/ (`frame,marker,x,y[,likelihood]` per camera).
+    /// Trial folder: metadata.json (optional), the calibration (extrinsic_calib/ here or in a parent folder, or a
+    /// calibration.toml), and the 2-D points: dlc/ (DeepLabCut .h5 or .csv per camera), sleap/
+    /// (`<camera>.analysis.h5`), pose-2d/ (Anipose) or points2d/ (`frame,marker,x,y[,likelihood]` per camera).
     trial: PathBuf,
     /// Output folder for positions.csv, states.csv, summary.json and plots.
     #[arg(long)]
     out: PathBuf,
+    #[command(flatten)]
+    run: RunArgs,
+}
+
+#[derive(clap::Args, Debug)]
+struct BatchArgs {
+    /// Project folder: every folder under it that holds dlc/, sleap/, pose-2d/ or points2d/ is a trial.
+    project: PathBuf,
+    /// Output root: trial `a/b` of the project goes to OUTROOT/a/b; OUTROOT/batch.csv and index.html sum up.
+    #[arg(long)]
+    out: PathBuf,
+    /// Trials reconstructed at the same time.
+    #[arg(long, default_value_t = 1)]
+    jobs: usize,
+    /// Take shard I of N of the sorted trial list (1 ≤ I ≤ N; e.g. `--shard $SLURM_ARRAY_TASK_ID/8`).
+    #[arg(long, default_value = "1/1")]
+    shard: acinonyx::Shard,
+    #[command(flatten)]
+    run: RunArgs,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum Units {
+    /// Millimetres (Anipose's convention).
+    Mm,
+    /// Metres (Pose2Sim).
+    M,
+}
+
+/// The reconstruction options `reconstruct` and `batch` share.
+#[derive(clap::Args, Debug)]
+struct RunArgs {
     /// First video frame (inclusive); default: the first frame with data.
     #[arg(long)]
     start: Option<i64>,
@@ -123,6 +159,12 @@ struct ReconstructArgs {
     /// Warm start from a states.csv (e.g. an earlier reconstruction) instead of the data-driven initialisation.
     #[arg(long)]
     init_states: Option<PathBuf>,
+    /// The track of SLEAP analysis files to read (0 = the first).
+    #[arg(long)]
+    track: Option<usize>,
+    /// Unit of a calibration.toml's translations (the calibration board's unit).
+    #[arg(long, value_enum, default_value_t = Units::Mm)]
+    calibration_units: Units,
     /// Skip the SVG plots.
     #[arg(long)]
     no_plots: bool,
@@ -132,6 +174,7 @@ fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Reconstruct(a) => run_reconstruct(&a),
+        Command::Batch(a) => run_batch(&a),
         Command::Demo(a) => demo::run(&a),
         Command::Evaluate(a) => acinonyx_eval::run_evaluate(&a),
         Command::Contacts(a) => acinonyx_dynamics::run_contacts(&a),
@@ -150,7 +193,7 @@ fn main() {
     }
 }
 
-impl ReconstructArgs {
+impl RunArgs {
     /// The library's options for these arguments.
     fn options(&self) -> acinonyx::ReconstructOptions {
         acinonyx::ReconstructOptions {
@@ -172,13 +215,18 @@ impl ReconstructArgs {
             no_pose_prior: self.no_pose_prior,
             no_motion_prior: self.no_motion_prior,
             init_states: self.init_states.clone(),
+            track: self.track,
+            calibration_units: match self.calibration_units {
+                Units::Mm => acinonyx::CalibrationUnits::Mm,
+                Units::M => acinonyx::CalibrationUnits::M,
+            },
         }
     }
 }
 
 /// `acinonyx reconstruct`: load, solve (with a progress bar), write, and say what was written.
 fn reconstruct(a: &ReconstructArgs) -> Result<acinonyx::Reconstruction> {
-    let opts = a.options();
+    let opts = a.run.options();
     let trial = acinonyx::load_trial(&a.trial, &opts)?;
     let pb = progress(0);
     let rec = acinonyx::reconstruct(&trial, &opts, &mut |p| {
@@ -188,12 +236,8 @@ fn reconstruct(a: &ReconstructArgs) -> Result<acinonyx::Reconstruction> {
     });
     pb.finish_and_clear();
     let rec = rec?;
-    if !a.no_plots && !acinonyx_plot::font_available() {
-        eprintln!(
-            "warning: no TrueType font found (set ACINONYX_FONT to a .ttf file); plots skipped"
-        );
-    }
-    rec.write(&a.out, !a.no_plots)?;
+    warn_without_font(a.run.no_plots);
+    rec.write(&a.out, !a.run.no_plots)?;
     let s = &rec.summary;
     if let Some(p) = s.get("outlier_pass").filter(|p| !p.is_null()) {
         eprintln!(
@@ -218,6 +262,58 @@ fn reconstruct(a: &ReconstructArgs) -> Result<acinonyx::Reconstruction> {
 
 fn run_reconstruct(a: &ReconstructArgs) -> Result<()> {
     reconstruct(a).map(|_| ())
+}
+
+fn warn_without_font(no_plots: bool) {
+    if !no_plots && !acinonyx_plot::font_available() {
+        eprintln!(
+            "warning: no TrueType font found (set ACINONYX_FONT to a .ttf file); plots skipped"
+        );
+    }
+}
+
+/// `acinonyx batch`: one progress bar over the trials, a line per failed trial, the totals.
+fn run_batch(a: &BatchArgs) -> Result<()> {
+    let opts = a.run.options();
+    warn_without_font(a.run.no_plots);
+    let batch = acinonyx::BatchOptions {
+        out: a.out.clone(),
+        jobs: a.jobs,
+        shard: a.shard,
+        plots: !a.run.no_plots,
+    };
+    let pb = ProgressBar::new(0);
+    pb.set_style(
+        ProgressStyle::with_template("{spinner} trials [{bar:30}] {pos}/{len} {msg}")
+            .unwrap()
+            .progress_chars("=> "),
+    );
+    let summary = acinonyx::run_batch(&a.project, &opts, &batch, &|e| match e {
+        acinonyx::BatchEvent::Start { trials, .. } => pb.set_length(trials as u64),
+        acinonyx::BatchEvent::Started(name) => pb.set_message(name),
+        acinonyx::BatchEvent::Done(row) => {
+            if let Some(err) = &row.error {
+                pb.println(format!("{}: failed: {err}", row.trial));
+            }
+            pb.inc(1);
+        }
+    });
+    pb.finish_and_clear();
+    let s = summary?;
+    use acinonyx::Status;
+    eprintln!(
+        "{} trials: {} reconstructed, {} up to date, {} failed → {}, {}",
+        s.rows.len(),
+        s.count(Status::Ok),
+        s.count(Status::Skipped),
+        s.count(Status::Failed),
+        s.csv.display(),
+        s.index.display()
+    );
+    if s.count(Status::Failed) > 0 {
+        anyhow::bail!("{} trial(s) failed (see {})", s.count(Status::Failed), s.csv.display());
+    }
+    Ok(())
 }
 
 /// A progress bar over solver iterations (hidden when stderr is not a terminal).

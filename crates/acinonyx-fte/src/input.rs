@@ -99,14 +99,20 @@ impl Input {
         let cameras = (0..trial.cameras.len())
             .map(|i| {
                 let c = trial.scene_camera(i);
+                // The lens model the file states (calibration.toml), else by the coefficient count.
+                let hint = match c.fisheye {
+                    Some(true) => acinonyx_camera::ModelHint::Fisheye,
+                    Some(false) => acinonyx_camera::ModelHint::Pinhole,
+                    None => acinonyx_camera::ModelHint::Auto,
+                };
                 Camera::from_kdrt(
                     trial.cameras[i].clone(),
-                    trial.scene.resolution,
+                    c.resolution,
                     c.k,
                     &c.d,
                     c.r,
                     c.t,
-                    acinonyx_camera::ModelHint::Auto,
+                    hint,
                 )
                 .map_err(|e| {
                     FteError::Input(format!(

@@ -2,8 +2,8 @@
 //! AcinoSet scene calibrations, trial metadata and whole trial folders.
 //!
 //! The crate returns plain data (`f64` arrays, names, frame numbers); of the other acinonyx crates it uses only
-//! `acinonyx-camera`'s calibration.toml parser (converted back to raw K, d, R, t); conversion into camera models
-//! and skeletons happens downstream. Every reader validates its input and reports
+//! `acinonyx-text` and `acinonyx-camera`'s Rodrigues conversion (calibration.toml stores rotations as
+//! rotation vectors); conversion into camera models and skeletons happens downstream. Every reader validates its input and reports
 //! problems as an [`IoError`] naming the file and the line, column, JSON field or HDF5 object concerned. No
 //! reader panics on malformed input, and no NaN leaves the crate: missing detections are `None`.
 //!
@@ -46,7 +46,8 @@
 //!
 //! **Anipose / Pose2Sim calibration.toml** ([`read_calibration`]): one table per camera with `name`, `size`,
 //! `matrix`, `distortions`, `rotation` (Rodrigues), `translation` (in the board's unit, [`CalibrationUnits`]:
-//! mm by default, Anipose's convention; Pose2Sim writes m) and optionally `fisheye`. [`find_calibration`]:
+//! mm by default, Anipose's convention; Pose2Sim writes m) and optionally `fisheye` (without it a camera is
+//! pinhole, as aniposelib reads it); [`write_calibration`] writes one. [`find_calibration`]:
 //! `calibration.toml` or `calibration/calibration.toml` in the trial folder or a parent.
 //!
 //! **Trial folder** ([`load_trial`]): optional `metadata.json` ([`TrialMetadata`]), 2D files in `dlc/` (one per
@@ -61,8 +62,8 @@
 //! reconstruction spans by the frames present ([`MAX_FRAME_GAP`]). Numbers outside physical sense are errors at
 //! read time ([`PixelBounds`], [`MAX_TRANSLATION_M`], …); an HDF5 file's declared sizes are held to
 //! [`decoded_limit`] of its real size before anything is allocated. The `parse_*` functions read from bytes.
-mod csv_formats;
 mod calibration;
+mod csv_formats;
 mod detections;
 mod error;
 mod h5;
@@ -72,7 +73,8 @@ mod sleap;
 mod trial;
 
 pub use calibration::{
-    find_calibration, is_calibration_toml, parse_calibration, read_calibration, CalibrationUnits,
+    find_calibration, is_calibration_toml, parse_calibration, read_calibration, write_calibration,
+    CalibrationUnits, MAX_CALIBRATION_VALUE,
 };
 pub use sleap::{parse_sleap_h5, read_sleap_h5};
 

@@ -407,20 +407,23 @@ fn read_array(
             ),
         ));
     }
+    // Native-endian after `read_native_bytes`.
     let values = bytes
         .chunks_exact(size)
-        .map(|b| {
-            let mut w = [0u8; 8];
-            w[..size].copy_from_slice(b);
-            match (float, size, signed) {
-                (true, 4, _) => f32::from_ne_bytes([b[0], b[1], b[2], b[3]]) as f64,
-                (true, _, _) => f64::from_ne_bytes(w),
-                (false, _, false) => u64::from_le_bytes(w) as f64,
-                (false, _, true) => {
-                    // sign-extend from `size` bytes
-                    let shift = 64 - 8 * size as u32;
-                    ((i64::from_le_bytes(w) << shift) >> shift) as f64
-                }
+        .map(|b| match (float, signed, size) {
+            (true, _, 4) => f32::from_ne_bytes([b[0], b[1], b[2], b[3]]) as f64,
+            (true, _, _) => f64::from_ne_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]),
+            (false, true, 1) => b[0] as i8 as f64,
+            (false, false, 1) => b[0] as f64,
+            (false, true, 2) => i16::from_ne_bytes([b[0], b[1]]) as f64,
+            (false, false, 2) => u16::from_ne_bytes([b[0], b[1]]) as f64,
+            (false, true, 4) => i32::from_ne_bytes([b[0], b[1], b[2], b[3]]) as f64,
+            (false, false, 4) => u32::from_ne_bytes([b[0], b[1], b[2], b[3]]) as f64,
+            (false, true, _) => {
+                i64::from_ne_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]) as f64
+            }
+            (false, false, _) => {
+                u64::from_ne_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]) as f64
             }
         })
         .collect();

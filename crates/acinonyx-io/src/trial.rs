@@ -375,7 +375,13 @@ fn camera_number(stem: &str) -> Option<usize> {
 
 /// Whether a file stem belongs to camera `name`: the stem is the name, or starts with it and does not go on
 /// with a digit where the name ends in one (`cam1DLC_resnet50` is `cam1`, `cam10` is not).
+/// An Anipose-style stem `<trial>-<camera>` (or `_`, `.`, space before the name) matches too.
 fn stem_matches(stem: &str, name: &str) -> bool {
+    if let Some(head) = stem.strip_suffix(name) {
+        if head.ends_with(['-', '_', '.', ' ']) {
+            return true;
+        }
+    }
     match stem.strip_prefix(name) {
         Some("") => true,
         Some(rest) => {
@@ -557,10 +563,24 @@ fn read_camera(path: &Path, image_size: [u32; 2], track: usize) -> Result<Detect
     crate::parse_detections_track(path, bytes, Some(image_size), track)
 }
 
-/// Whether a trial folder is laid out as an Anipose project (`pose-2d/`), whose calibration is a
-/// calibration.toml.
-fn is_anipose(dir: &Path) -> bool {
-    dir.join("pose-2d").is_dir()
+/// The calibration.toml of a trial without a scene file given: an Anipose trial (`pose-2d/`) must have one
+/// ([`find_calibration`]: in the folder or a parent); any other trial uses one in the folder itself
+/// (`calibration.toml` or `calibration/calibration.toml`), else its AcinoSet scene ([`find_scene`]).
+fn calibration_here(dir: &Path) -> Result<Option<PathBuf>> {
+    if dir.join("pose-2d").is_dir() {
+        return find_calibration(dir).map(Some).ok_or_else(|| {
+            IoError::trial(
+                dir,
+                "an Anipose trial (pose-2d/) needs a calibration.toml (or calibration/calibration.toml) here or in a parent folder",
+            )
+        });
+    }
+    Ok([
+        dir.join("calibration.toml"),
+        dir.join("calibration").join("calibration.toml"),
+    ]
+    .into_iter()
+    .find(|p| p.is_file()))
 }
 
 /// Loads a trial folder: optional `metadata.json`, one 2D file per camera from `dlc/` (`.h5` preferred over a
@@ -595,7 +615,31 @@ pub fn load_trial(dir: impl AsRef<Path>, opts: &TrialOptions) -> Result<Trial> {
         TrialMetadata::default()
     };
     let files = detection_files(dir, opts.prefer)?;
-    let listed = metadata.cameras.as_deref();
+    // A calibration.toml is read before the files are named: its cameras' names name them.
+    let toml_path = match &opts.scene {
+        Some(p) if is_calibration_toml(p) => Some(p.clone()),
+        Some(_) => None,
+        None => calibration_here(dir)?,
+    };
+    let toml_scene = match &toml_path {
+        Some(p) => Some(read_calibration(p, opts.calibration_units)?),
+        None => None,
+    };
+    let toml_names = toml_scene.as_ref().and_then(|s| s.names.clone());
+    if let (Some(list), Some(names), Some(p)) = (&metadata.cameras, &toml_names, &toml_path) {
+        if list != names {
+            return Err(IoError::trial(
+                &meta_path,
+                format!(
+                    "field `cameras` [{}] differs from the camera names [{}] of {}: list the calibration's cameras in its order, or leave the field out",
+                    list.join(", "),
+                    names.join(", "),
+                    p.display()
+                ),
+            ));
+        }
+    }
+    let listed = metadata.cameras.as_deref().or(toml_names.as_deref());
     let files = match listed {
         Some(list) => files_by_list(dir, files, list)?,
         None => files_by_number(dir, files)?,
@@ -677,11 +721,17 @@ pub fn load_trial(dir: impl AsRef<Path>, opts: &TrialOptions) -> Result<Trial> {
         Some(list) => list.len(),
         None => files.last().map_or(1, |f| f.scene_index + 1),
     };
-    let scene_path = match &opts.scene {
-        Some(p) => p.clone(),
-        None => find_scene(dir, Some(n_wanted))?,
+    let scene = match toml_scene {
+        Some(s) => s,
+        None => {
+            let scene_path = match &opts.scene {
+                Some(p) => p.clone(),
+                None => find_scene(dir, Some(n_wanted))?,
+            };
+            read_scene(&scene_path)?
+        }
     };
-    let scene = read_scene(&scene_path)?;
+    let scene_path = scene.path.clone();
     match listed {
         Some(list) if list.len() != scene.cameras.len() => {
             return Err(IoError::trial(
@@ -714,21 +764,25 @@ pub fn load_trial(dir: impl AsRef<Path>, opts: &TrialOptions) -> Result<Trial> {
         }
     }
     if let Some(size) = metadata.image_size {
-        if size != scene.resolution {
-            return Err(IoError::trial(
-                dir,
-                format!(
-                    "metadata.json image_size {size:?} differs from camera_resolution {:?} of {}",
-                    scene.resolution,
-                    scene_path.display()
-                ),
-            ));
+        for c in &selected {
+            let res = scene.cameras[c.scene_index].resolution;
+            if size != res {
+                return Err(IoError::trial(
+                    dir,
+                    format!(
+                        "metadata.json image_size {size:?} differs from the resolution {res:?} of camera {} in {}",
+                        c.name,
+                        scene_path.display()
+                    ),
+                ));
+            }
         }
     }
 
+    let track = opts.track.unwrap_or(0);
     let detections = selected
         .iter()
-        .map(|c| read_camera(&c.path, scene.resolution))
+        .map(|c| read_camera(&c.path, scene.cameras[c.scene_index].resolution, track))
         .collect::<Result<Vec<_>>>()?;
     let cameras: Vec<String> = selected.iter().map(|c| c.name.clone()).collect();
     check_overlap(dir, &cameras, &detections)?;

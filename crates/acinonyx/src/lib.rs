@@ -21,7 +21,10 @@
 //! * [`Reconstruction::write`] renders every output file in memory, writes them into a temporary sibling
 //!   of the output folder and moves them into place, so a failure leaves nothing behind and a reused
 //!   folder holds exactly the files of the last run ([`output`]).
+//! * [`run_batch`] reconstructs every trial folder of a project (AcinoSet or Anipose layout) the same way,
+//!   in parallel, resumable and sharded for a cluster, and writes `batch.csv` and `index.html` ([`batch`]).
 
+pub mod batch;
 pub mod options;
 pub mod output;
 pub mod plots;
@@ -30,6 +33,8 @@ pub mod states;
 pub mod trial;
 pub mod uncertainty;
 
+pub use batch::{run_batch, BatchEvent, BatchOptions, BatchSummary, Shard, Status, TrialRow};
+pub use acinonyx_io::CalibrationUnits;
 pub use options::{Method, ReconstructOptions};
 pub use run::{reconstruct, Progress, Reconstruction};
 pub use trial::{load_skeleton, load_trial, LoadedTrial};

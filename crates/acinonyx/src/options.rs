@@ -57,6 +57,10 @@ pub struct ReconstructOptions {
     pub no_motion_prior: bool,
     /// Warm start from a states.csv instead of the data-driven initialisation.
     pub init_states: Option<PathBuf>,
+    /// The track of SLEAP analysis files to read (0 = the first, the default).
+    pub track: Option<usize>,
+    /// The unit of a calibration.toml's translations (default mm, Anipose's convention; Pose2Sim writes m).
+    pub calibration_units: acinonyx_io::CalibrationUnits,
 }
 
 impl Default for ReconstructOptions {
@@ -77,6 +81,8 @@ impl Default for ReconstructOptions {
             no_pose_prior: false,
             no_motion_prior: false,
             init_states: None,
+            track: None,
+            calibration_units: acinonyx_io::CalibrationUnits::Mm,
         }
     }
 }

@@ -41,6 +41,8 @@ pub fn load_trial(dir: &Path, opts: &ReconstructOptions) -> Result<LoadedTrial> 
     opts.validate()?;
     let io_opts = acinonyx_io::TrialOptions {
         cameras: opts.cameras.clone(),
+        track: opts.track,
+        calibration_units: opts.calibration_units,
         ..Default::default()
     };
     let trial = acinonyx_io::load_trial(dir, &io_opts)?;
