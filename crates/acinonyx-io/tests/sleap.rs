@@ -7,8 +7,18 @@ use std::process::{Command, Stdio};
 
 use serde_json::{json, Value};
 
-/// The test venv's Python, or `None` (with the reason printed) when it cannot be made.
+/// The test venv's Python, or `None` (with the reason printed) when it cannot be made; made once per run (the
+/// tests run in parallel).
 fn venv_python() -> Option<PathBuf> {
+    static PY: std::sync::OnceLock<Option<PathBuf>> = std::sync::OnceLock::new();
+    let py = PY.get_or_init(make_venv).clone();
+    if py.is_none() {
+        eprintln!("SKIPPED: no test venv (see above)");
+    }
+    py
+}
+
+fn make_venv() -> Option<PathBuf> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let o = match Command::new("bash")
         .arg(root.join(".ci/venv.sh"))
@@ -240,7 +250,7 @@ fn bad_sleap_files_name_file_and_object() {
     let mut inf = good("inf.h5");
     inf["datasets"]["tracks"]["data"][0][1][2][3] = json!("inf");
     let mut scores_shape = good("scores.h5");
-    scores_shape["datasets"]["point_scores"]["data"] = json!([[[0.5; N_FRAMES]; 3]]);
+    scores_shape["datasets"]["point_scores"]["data"] = json!(vec![vec![vec![0.5; N_FRAMES]; 3]; 1]);
     let mut bad_dims = good("dims.h5");
     bad_dims["datasets"]["tracks"]["dims"] = json!(["track", "xy", "node", "time"]);
     let mut no_names = good("nonames.h5");
