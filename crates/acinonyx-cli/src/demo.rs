@@ -1,7 +1,7 @@
 //! `acinonyx demo`: a synthetic trial with known truth, written as an ordinary trial folder and then
 //! reconstructed by the same code path as real data, so the demo exercises readers, solver and writers.
 
-use crate::{reconstruct, Method, ReconstructArgs};
+use crate::{reconstruct, Method, ReconstructArgs, RunArgs, Units};
 use acinonyx_eval::{metrics, Trajectory};
 use acinonyx_model::acinoset;
 use anyhow::{Context, Result};
@@ -224,22 +224,26 @@ pub fn run(a: &DemoArgs) -> Result<()> {
         let args = ReconstructArgs {
             trial: trial.clone(),
             out: a.out.join(tag),
-            start: None,
-            end: None,
-            cameras: None,
-            skeleton: None,
-            animal: None,
-            method,
-            fps: None,
-            likelihood: 0.5,
-            max_iterations: None,
-            outlier_px: None,
-            side_slip: acinonyx_fte::DEFAULT_SIDE_SLIP_SIGMA,
-            init_states: None,
-            prior: None,
-            no_pose_prior: false,
-            no_motion_prior: false,
-            no_plots: false,
+            run: RunArgs {
+                start: None,
+                end: None,
+                cameras: None,
+                skeleton: None,
+                animal: None,
+                method,
+                fps: None,
+                likelihood: 0.5,
+                max_iterations: None,
+                outlier_px: None,
+                side_slip: acinonyx_fte::DEFAULT_SIDE_SLIP_SIGMA,
+                init_states: None,
+                prior: None,
+                no_pose_prior: false,
+                no_motion_prior: false,
+                track: None,
+                calibration_units: Units::Mm,
+                no_plots: false,
+            },
         };
         let rec = reconstruct(&args)?;
         let est = acinonyx_eval::read_positions_csv(&a.out.join(tag).join("positions.csv"))?;
