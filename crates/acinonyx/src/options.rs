@@ -62,6 +62,10 @@ pub struct ReconstructOptions {
     pub mono_depth: acinonyx_fte::MonocularDepth,
     /// With one camera: the ground term's σ below and above the ground plane (m); None = off.
     pub ground: Option<(f64, f64)>,
+    /// The track of SLEAP analysis files to read (0 = the first, the default).
+    pub track: Option<usize>,
+    /// The unit of a calibration.toml's translations (default mm, Anipose's convention; Pose2Sim writes m).
+    pub calibration_units: acinonyx_io::CalibrationUnits,
 }
 
 impl Default for ReconstructOptions {
@@ -84,6 +88,8 @@ impl Default for ReconstructOptions {
             init_states: None,
             mono_depth: acinonyx_fte::MonocularDepth::default(),
             ground: None,
+            track: None,
+            calibration_units: acinonyx_io::CalibrationUnits::Mm,
         }
     }
 }
