@@ -7,7 +7,8 @@
 //! * [`Camera`]: intrinsics ([`Intrinsics`]), lens model ([`Distortion`]: OpenCV fisheye / Kannala–Brandt
 //!   k1..k4, OpenCV radial–tangential k1, k2, p1, p2, k3, or none) and pose ([`Pose`]: fixed [`Extrinsics`]
 //!   X_c = R·X_w + t, or per-frame extrinsics for rotating cameras, see
-//!   [`Extrinsics::rotated_about_camera_y`]);
+//!   [`Extrinsics::rotated_about_camera_y`]); a camera on a motor ([`MotorMount`]: the camera-to-motor
+//!   rotation R_CM and offset c_CM) gives each frame's extrinsics from its encoder angle;
 //! * projection ([`Camera::project`]) with an analytic Jacobian ([`Camera::project_with_jacobian`],
 //!   allocation-free) and a generic-scalar version for dual numbers ([`Camera::project_generic`]);
 //!   formulas of fte-reference.md §3, checked against OpenCV values in the tests;
@@ -25,11 +26,15 @@
 pub mod anipose;
 mod camera;
 mod lens;
+mod mount;
 pub mod rodrigues;
 mod triangulate;
 
 pub use camera::{
     ry_passive, Camera, CameraError, Extrinsics, Mat3, ModelHint, Pose, MIN_DEPTH, ORTHONORMAL_TOL,
+};
+pub use mount::{
+    published_angle, r_cm_from_angles, turn_camera_point, MotorMount, COUNTS_PER_REV,
 };
 pub use lens::{Distortion, Intrinsics, Mat2, FISHEYE_R_EPS2};
 pub use triangulate::{triangulate_dlt, triangulate_normalised, triangulate_pairwise};

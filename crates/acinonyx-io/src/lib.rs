@@ -42,6 +42,11 @@
 //! `points2d/<camera>.csv`, and the scene. metadata.json's `cameras` list, when given, names the scene's cameras
 //! in order and the files are matched to it by name; without it `cam<k>` is scene camera `k − 1`.
 //!
+//! **Rotating cameras** ([`read_encoder_csv`], [`read_mounts`]): `encoder/<camera>.csv` (`frame,angle_rad`, the
+//! published encoder angle of each video frame) for each camera on a motor, and `encoder/mount.json` (each
+//! camera's R_CM, c_CM); docs/rig-format.md. [`load_trial`] reads them into [`Trial::encoders`] and
+//! [`Trial::mounts`].
+//!
 //! **Text and limits.** Every text file may be UTF-8 with or without a byte-order mark, with any line endings
 //! (LF, CRLF, lone CR, mixed): errors give the physical line. Frame numbers are stored sparsely (only the rows
 //! present) and must not be negative; [`Trial::reconstruction_frames`] bounds the consecutive frames a
@@ -50,6 +55,7 @@
 //! [`decoded_limit`] of its real size before anything is allocated. The `parse_*` functions read from bytes.
 mod csv_formats;
 mod detections;
+mod encoder;
 mod error;
 mod h5;
 mod limits;
@@ -58,6 +64,10 @@ mod trial;
 
 pub use csv_formats::{parse_dlc_csv, parse_points_csv, read_dlc_csv, read_points_csv};
 pub use detections::{Detections2d, MarkerTrack, Point2};
+pub use encoder::{
+    parse_encoder_csv, parse_mounts, read_encoder_csv, read_mounts, EncoderAngles, MountSpec,
+    MAX_ENCODER_ANGLE_RAD, MAX_LEVER_ARM_M,
+};
 pub use error::{IoError, Result};
 pub use h5::{decoded_limit, parse_dlc_h5, read_dlc_h5, MAX_DECODED_FACTOR};
 pub use limits::*;

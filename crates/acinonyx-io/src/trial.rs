@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use serde_json::Value;
 
 use crate::detections::Detections2d;
+use crate::encoder::{read_encoder_csv, read_mounts, EncoderAngles, MountSpec};
 use crate::error::{IoError, Result};
 use crate::limits::{MAX_FPS, MAX_FRAME_GAP, MAX_HEIGHT_M};
 use crate::scene::{find_scene, kind, parse_json, read_json, read_scene, Json, Scene, SceneCamera};
@@ -225,6 +226,10 @@ pub struct Trial {
     pub scene_index: Vec<usize>,
     /// For each camera, its detections.
     pub detections: Vec<Detections2d>,
+    /// For each camera, its per-frame encoder angles (`encoder/<camera>.csv`) if it is on a motor.
+    pub encoders: Vec<Option<EncoderAngles>>,
+    /// Camera-on-motor mounts by camera name (`encoder/mount.json`; empty without the file).
+    pub mounts: BTreeMap<String, MountSpec>,
 }
 
 impl Trial {
@@ -706,6 +711,11 @@ pub fn load_trial(dir: impl AsRef<Path>, opts: &TrialOptions) -> Result<Trial> {
         .collect::<Result<Vec<_>>>()?;
     let cameras: Vec<String> = selected.iter().map(|c| c.name.clone()).collect();
     check_overlap(dir, &cameras, &detections)?;
+    let known: Vec<&str> = match listed {
+        Some(list) => list.iter().map(String::as_str).collect(),
+        None => found.clone(),
+    };
+    let (encoders, mounts) = read_rig_files(dir, &cameras, &known)?;
     let trial = Trial {
         dir: dir.to_path_buf(),
         metadata,
@@ -713,6 +723,8 @@ pub fn load_trial(dir: impl AsRef<Path>, opts: &TrialOptions) -> Result<Trial> {
         cameras,
         scene_index: selected.iter().map(|c| c.scene_index).collect(),
         detections,
+        encoders,
+        mounts,
     };
     if let Some((s, e)) = trial.metadata.frame_range() {
         let (a, b) = trial.frame_range();
@@ -726,6 +738,68 @@ pub fn load_trial(dir: impl AsRef<Path>, opts: &TrialOptions) -> Result<Trial> {
         }
     }
     Ok(trial)
+}
+
+/// The rig files of a trial (docs/rig-format.md): `encoder/<camera>.csv` for each camera on a motor and
+/// the optional `encoder/mount.json`. A CSV file or a mount named after no camera of the trial is an error.
+fn read_rig_files(
+    dir: &Path,
+    cameras: &[String],
+    known: &[&str],
+) -> Result<(Vec<Option<EncoderAngles>>, BTreeMap<String, MountSpec>)> {
+    let enc = dir.join("encoder");
+    if !enc.is_dir() {
+        if enc.exists() {
+            return Err(IoError::trial(
+                &enc,
+                "is not a folder: expected `encoder/<camera>.csv` files",
+            ));
+        }
+        return Ok((vec![None; cameras.len()], BTreeMap::new()));
+    }
+    let rd = std::fs::read_dir(&enc).map_err(|e| IoError::io(&enc, e))?;
+    for e in rd {
+        let p = e.map_err(|e| IoError::io(&enc, e))?.path();
+        let is_csv = p
+            .extension()
+            .is_some_and(|x| x.eq_ignore_ascii_case("csv"));
+        let stem = p.file_stem().map(|s| s.to_string_lossy().into_owned());
+        if let (true, Some(stem)) = (is_csv, stem) {
+            if !known.contains(&stem.as_str()) {
+                return Err(IoError::trial(
+                    &p,
+                    format!(
+                        "encoder angles for `{stem}`, which is none of the trial's cameras [{}]: name the file <camera>.csv",
+                        known.join(", ")
+                    ),
+                ));
+            }
+        }
+    }
+    let encoders = cameras
+        .iter()
+        .map(|c| {
+            let p = enc.join(format!("{c}.csv"));
+            p.is_file().then(|| read_encoder_csv(&p)).transpose()
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let mp = enc.join("mount.json");
+    let mounts = if mp.is_file() {
+        read_mounts(&mp)?
+    } else {
+        BTreeMap::new()
+    };
+    if let Some(name) = mounts.keys().find(|n| !known.contains(&n.as_str())) {
+        return Err(IoError::field(
+            &mp,
+            name,
+            format!(
+                "a mount for `{name}`, which is none of the trial's cameras [{}]",
+                known.join(", ")
+            ),
+        ));
+    }
+    Ok((encoders, mounts))
 }
 
 /// Every camera's frame range must overlap the range of at least one other camera.
