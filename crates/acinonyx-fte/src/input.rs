@@ -2,7 +2,7 @@
 //! defaults, and the errors of the estimation layer.
 
 use crate::priors;
-use acinonyx_camera::{Camera, Extrinsics};
+use acinonyx_camera::{Camera, Extrinsics, MotorMount, Pose};
 use acinonyx_io::Point2;
 use acinonyx_model::Skeleton;
 use acinonyx_solver::{RedescendingLoss, SolverOptions};
@@ -115,6 +115,7 @@ impl Input {
                         trial.cameras[i]
                     ))
                 })
+                .and_then(|cam| rotating_pose(trial, i, cam, start, end))
             })
             .collect::<Result<Vec<_>, _>>()?;
         let markers = skeleton.marker_names();
@@ -200,4 +201,72 @@ impl Input {
         }
         Ok(())
     }
+}
+
+/// A camera on a motor (`encoder/<camera>.csv` in the trial) gets one pose per frame of `start..=end`: the
+/// scene's extrinsics are those at encoder zero, turned by the frame's published encoder angle through the
+/// mount's chain ([`MotorMount::extrinsics`]; without `encoder/mount.json` the no-lever-arm model). Every
+/// frame where the camera has 2-D points needs its angle; frames without points and without an angle (no
+/// effect on the solve) take the angle interpolated linearly between the nearest listed frames, or the
+/// nearest listed angle beyond the ends. Cameras without encoder angles keep their fixed pose.
+fn rotating_pose(
+    trial: &acinonyx_io::Trial,
+    i: usize,
+    mut cam: Camera,
+    start: i64,
+    end: i64,
+) -> Result<Camera, FteError> {
+    let Some(enc) = trial.encoders.get(i).and_then(Option::as_ref) else {
+        return Ok(cam);
+    };
+    let Pose::Fixed(zero) = cam.pose else {
+        return Ok(cam);
+    };
+    let mount = match trial.mounts.get(&trial.cameras[i]) {
+        Some(m) => MotorMount {
+            r_cm: m.r_cm,
+            c_cm: m.c_cm_m,
+        },
+        None => MotorMount::no_lever_arm(),
+    };
+    let det = &trial.detections[i];
+    let frames: Vec<i64> = (start..=end).collect();
+    let mut extrinsics = Vec::with_capacity(frames.len());
+    for &f in &frames {
+        let theta = match enc.at(f) {
+            Some(a) => a,
+            None if det
+                .frame_index(f)
+                .is_some_and(|r| det.points[r].iter().any(Option::is_some)) =>
+            {
+                return Err(FteError::Input(format!(
+                    "{}: no encoder angle for frame {f}, where camera {} has 2-D points",
+                    enc.path.display(),
+                    trial.cameras[i]
+                )))
+            }
+            None => {
+                let k = enc.frames.partition_point(|&g| g < f);
+                match (k.checked_sub(1), enc.frames.get(k)) {
+                    (Some(a), Some(&fb)) => {
+                        let fa = enc.frames[a];
+                        let w = (f - fa) as f64 / (fb - fa) as f64;
+                        enc.angles[a] + w * (enc.angles[k] - enc.angles[a])
+                    }
+                    (Some(a), None) => enc.angles[a],
+                    (None, _) => enc.angles[0],
+                }
+            }
+        };
+        extrinsics.push(mount.extrinsics(&zero, theta));
+    }
+    cam.pose = Pose::PerFrame { frames, extrinsics };
+    cam.validate().map_err(|e| {
+        FteError::Input(format!(
+            "{}: camera {}: {e}",
+            enc.path.display(),
+            trial.cameras[i]
+        ))
+    })?;
+    Ok(cam)
 }

@@ -799,6 +799,16 @@ fn read_rig_files(
             ),
         ));
     }
+    if let Some(name) = mounts
+        .keys()
+        .find(|n| cameras.contains(n) && !enc.join(format!("{n}.csv")).is_file())
+    {
+        return Err(IoError::field(
+            &mp,
+            name,
+            format!("a mount for `{name}`, but no encoder angles `encoder/{name}.csv` for it"),
+        ));
+    }
     Ok((encoders, mounts))
 }
 

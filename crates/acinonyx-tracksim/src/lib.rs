@@ -167,7 +167,9 @@ pub struct TrackSimArgs {
     /// summary.json: the run's options (scenario, controller, pseudo_observation, plant_gain, latency_ms,
     /// miss_rate, seed, …) and results — frames_in_view_rotating / _static / _ideal and their view_ratio,
     /// histogram_rotating / _static (the subject's horizontal image position in 10 bins), central20_fraction
-    /// (share of in-view frames in the central 20 % of the width), rms_centring_px, saturation_fraction,
+    /// (share of in-view frames in the central 20 % of the width), central20_fraction_in_travel (the same
+    /// share over the in-view frames with the subject within the ±60° travel, frames_in_view_in_travel of
+    /// them), rms_centring_px, saturation_fraction,
     /// endstop_hit, max_abs_theta_deg — and under "config" the whole simulation set-up.
     ///
     /// trace.csv, one row per 50 Hz control step: t (s); theta, theta_enc (true and encoder motor angle,
@@ -380,8 +382,8 @@ fn simulate_args(args: &TrackSimArgs) -> Result<(SimConfig, SimOutput, Summary)>
 fn summary_line(s: &Summary, out: &Path) -> String {
     format!(
         "track-sim {} controller={} pseudo_observation={} plant_gain b={} rad/s^2/A latency={} ms miss={} \
-         seed={}: frames in view rotating {} / static {} (ideal {}), central-20% {:.3}, RMS centring \
-         {:.1} px, saturation {:.3}{} -> {}",
+         seed={}: frames in view rotating {} / static {} (ideal {}), central-20% {:.3} (within the travel {:.3}), \
+         RMS centring {:.1} px, saturation {:.3}{} -> {}",
         s.scenario,
         s.controller,
         s.pseudo_observation,
@@ -393,6 +395,7 @@ fn summary_line(s: &Summary, out: &Path) -> String {
         s.frames_in_view_static,
         s.frames_in_view_ideal,
         s.central20_fraction,
+        s.central20_fraction_in_travel,
         s.rms_centring_px,
         s.saturation_fraction,
         if s.endstop_hit { ", END STOP HIT" } else { "" },

@@ -250,9 +250,10 @@ pub fn parse_yolo(text: &str, file: &str) -> Result<Vec<YoloCmd>, LogError> {
     Ok(out)
 }
 
-/// Parse a frame-stamp log (`count-<sec><nsec>`, nsec unpadded).
+/// Parse a frame-stamp log (`count-<sec><nsec>`, nsec unpadded). Counters must increase and the repaired
+/// stamps must not go backwards (an error names the line).
 pub fn parse_timestamps(text: &str, file: &str) -> Result<Vec<FrameStamp>, LogError> {
-    let mut out = Vec::new();
+    let mut out: Vec<FrameStamp> = Vec::new();
     for (n, line) in lines(text) {
         let (c, d) = line.split_once('-').ok_or_else(|| {
             perr(
@@ -266,6 +267,29 @@ pub fn parse_timestamps(text: &str, file: &str) -> Result<Vec<FrameStamp>, LogEr
             .parse()
             .map_err(|_| perr(file, n, format!("expected a frame counter, found {c:?}")))?;
         let t_ns = repair_frame_stamp(d.trim()).map_err(|m| perr(file, n, m))?;
+        if let Some(p) = out.last() {
+            if count <= p.count {
+                return Err(perr(
+                    file,
+                    n,
+                    format!(
+                        "frame counter {count} after {}: counters must increase",
+                        p.count
+                    ),
+                ));
+            }
+            if t_ns < p.t_ns {
+                return Err(perr(
+                    file,
+                    n,
+                    format!(
+                        "timestamp goes backwards: frame {count} is stamped {:.3} ms before frame {}",
+                        (p.t_ns - t_ns) as f64 / 1e6,
+                        p.count
+                    ),
+                ));
+            }
+        }
         out.push(FrameStamp { count, t_ns });
     }
     Ok(out)
@@ -347,6 +371,9 @@ pub struct FrameAngle {
     pub theta_firmware: f64,
     /// Distance from the query time to the nearest encoder sample (ns).
     pub nearest_gap_ns: i64,
+    /// Span between the two encoder samples the angle was interpolated between (ns); 0 when the nearest
+    /// sample was taken (nearest matching, or a query time outside the encoder's span).
+    pub interval_ns: i64,
 }
 
 /// Result of [`sync_frames`].
@@ -418,10 +445,10 @@ pub fn sync_frames(
             res.out_of_range += 1;
             continue;
         }
-        let ticks = if opts.interpolate {
+        let (ticks, interval_ns) = if opts.interpolate {
             let i = stamps.partition_point(|&s| s <= q);
             if i == 0 || i == stamps.len() {
-                enc[j].ticks as f64
+                (enc[j].ticks as f64, 0)
             } else {
                 let (a, b) = (&enc[i - 1], &enc[i]);
                 let span = (b.t_ns - a.t_ns) as f64;
@@ -430,10 +457,13 @@ pub fn sync_frames(
                 } else {
                     0.0
                 };
-                a.ticks as f64 + w * (b.ticks - a.ticks) as f64
+                (
+                    a.ticks as f64 + w * (b.ticks - a.ticks) as f64,
+                    b.t_ns - a.t_ns,
+                )
             }
         } else {
-            enc[j].ticks as f64
+            (enc[j].ticks as f64, 0)
         };
         let theta_published = ticks * rad;
         res.frames.push(FrameAngle {
@@ -442,6 +472,7 @@ pub fn sync_frames(
             theta_published,
             theta_firmware: -theta_published,
             nearest_gap_ns: gap,
+            interval_ns,
         });
     }
     Ok(res)

@@ -57,6 +57,13 @@ pub struct Summary {
     pub central20_fraction: f64,
     /// Same for the static camera.
     pub central20_fraction_static: f64,
+    /// Fraction of the rotating camera's in-view frames *with the subject within the motor's ±60° travel*
+    /// (|φ| ≤ 60°) that have c_x in the central 20 % of the width: what the tracker controls. Outside the
+    /// travel no controller can centre the subject, so [`Summary::central20_fraction`] is bounded by the
+    /// geometry. 0 when there is no such frame.
+    pub central20_fraction_in_travel: f64,
+    /// Rotating camera's in-view frames with the subject within the travel (the denominator above).
+    pub frames_in_view_in_travel: usize,
     /// RMS of c_x − 640 over the rotating camera's in-view frames (px).
     pub rms_centring_px: f64,
     /// Same for the static camera (px).
@@ -100,6 +107,13 @@ pub fn summarise(cfg: &SimConfig, out: &SimOutput) -> Summary {
     let (hr, nr, cr, rr) = hist_stats(out.frames.iter().filter_map(|fr| fr.x_rotating), w);
     let (hs, ns, cs, rs) = hist_stats(out.frames.iter().filter_map(|fr| fr.x_static), w);
     let limit = std::f64::consts::FRAC_PI_3;
+    let (_, nt, ct, _) = hist_stats(
+        out.frames
+            .iter()
+            .filter(|fr| fr.phi.abs() <= limit)
+            .filter_map(|fr| fr.x_rotating),
+        w,
+    );
     let ideal = out
         .frames
         .iter()
@@ -131,6 +145,8 @@ pub fn summarise(cfg: &SimConfig, out: &SimOutput) -> Summary {
         histogram_static: hs,
         central20_fraction: cr,
         central20_fraction_static: cs,
+        central20_fraction_in_travel: ct,
+        frames_in_view_in_travel: nt,
         rms_centring_px: rr,
         rms_centring_px_static: rs,
         saturation_fraction: if out.trace.is_empty() {

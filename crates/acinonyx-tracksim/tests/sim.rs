@@ -112,6 +112,8 @@ fn run_writes_summary_trace_and_plots() {
         "frames_in_view_rotating",
         "frames_in_view_static",
         "central20_fraction",
+        "central20_fraction_in_travel",
+        "frames_in_view_in_travel",
         "rms_centring_px",
         "saturation_fraction",
         "plant_gain",
@@ -334,4 +336,47 @@ fn oracle_bounds_best() {
     );
     assert!(start.central20_fraction >= entry.central20_fraction);
     assert!(entry.frames_in_view_rotating >= best.frames_in_view_rotating);
+}
+
+#[test]
+fn central20_in_travel_counts_only_frames_within_the_travel() {
+    // Four in-view frames: two within the ±60° travel (one centred, one not), two beyond it (both
+    // centred, as a camera at the end stop with the subject still in its image could not be, but the
+    // metric must not count them either way), and one frame out of view.
+    let m = model();
+    let cfg = build_config(
+        "cheetah-25ms-10m",
+        ControllerMode::Best,
+        0.0,
+        0.0,
+        1,
+        &m,
+        false,
+    )
+    .unwrap();
+    let row = |phi: f64, x: Option<f64>| sim::FrameRow {
+        t: 0.0,
+        theta: 0.0,
+        phi,
+        x_rotating: x,
+        x_static: None,
+    };
+    let out = sim::SimOutput {
+        trace: vec![],
+        frames: vec![
+            row(0.1, Some(640.0)),
+            row(-0.9, Some(100.0)),
+            row(1.2, Some(650.0)),
+            row(-1.3, Some(630.0)),
+            row(0.0, None),
+        ],
+        messages: 0,
+        endstop_time: None,
+        logs: None,
+    };
+    let s = summarise(&cfg, &out);
+    assert_eq!(s.frames_in_view_rotating, 4);
+    assert_eq!(s.frames_in_view_in_travel, 2);
+    assert_eq!(s.central20_fraction_in_travel, 0.5);
+    assert_eq!(s.central20_fraction, 0.75);
 }
