@@ -33,8 +33,6 @@ mod triangulate;
 pub use camera::{
     ry_passive, Camera, CameraError, Extrinsics, Mat3, ModelHint, Pose, MIN_DEPTH, ORTHONORMAL_TOL,
 };
-pub use mount::{
-    published_angle, r_cm_from_angles, turn_camera_point, MotorMount, COUNTS_PER_REV,
-};
 pub use lens::{Distortion, Intrinsics, Mat2, FISHEYE_R_EPS2};
+pub use mount::{published_angle, r_cm_from_angles, turn_camera_point, MotorMount, COUNTS_PER_REV};
 pub use triangulate::{triangulate_dlt, triangulate_normalised, triangulate_pairwise};

@@ -55,7 +55,11 @@ fn transpose(a: &Mat3) -> Mat3 {
 /// R_CM from its three angles (rad): R_CM = Ry(β)·Rx(α)·Rz(γ) with the right-handed (active) elementary
 /// rotations Rx(a) = [[1, 0, 0], [0, c, −s], [0, s, c]], Ry(b) = [[c, 0, s], [0, 1, 0], [−s, 0, c]],
 /// Rz(g) = [[c, −s, 0], [s, c, 0], [0, 0, 1]] (tracker-reference.md §9's parametrisation), generic scalars.
-pub fn r_cm_from_angles<T: DualNum<Primitive = f64> + Copy>(beta: T, alpha: T, gamma: T) -> [[T; 3]; 3] {
+pub fn r_cm_from_angles<T: DualNum<Primitive = f64> + Copy>(
+    beta: T,
+    alpha: T,
+    gamma: T,
+) -> [[T; 3]; 3] {
     let (sb, cb) = beta.sin_cos();
     let (sa, ca) = alpha.sin_cos();
     let (sg, cg) = gamma.sin_cos();

@@ -137,7 +137,10 @@ fn no_lever_arm_is_the_published_formula() {
         }
         let (c0, c1) = (e0.centre(), got.centre());
         for k in 0..3 {
-            assert!((c0[k] - c1[k]).abs() < 1e-12, "no lever arm: the centre stays");
+            assert!(
+                (c0[k] - c1[k]).abs() < 1e-12,
+                "no lever arm: the centre stays"
+            );
         }
     }
     // A mount whose c_CM lies on the camera's own y axis is still no lever arm.
@@ -216,7 +219,10 @@ fn published_ticks_are_the_negated_firmware_count() {
         assert_eq!(u_zero > 640.0, phi > 0.0);
         let firmware_count = (phi / (2.0 * std::f64::consts::PI) * 102_000.0).round();
         let published = -firmware_count;
-        for mount in [MotorMount::no_lever_arm(), MotorMount::from_angles(0.0, 0.0, 0.0, [0.0; 3])] {
+        for mount in [
+            MotorMount::no_lever_arm(),
+            MotorMount::from_angles(0.0, 0.0, 0.0, [0.0; 3]),
+        ] {
             let e = mount.extrinsics(&e0, published_angle(published));
             let u = cam.project(&e, xw).unwrap()[0];
             // Quantisation 61.6 µrad at f = 948.8 px: < 0.06 px.

@@ -148,10 +148,13 @@ fn mpe(input: &Input, truth: &[Vec<[f64; 3]>]) -> f64 {
         .map(|s| s.to_string())
         .collect();
     let r = Trajectory::new(input.frames.clone(), names.clone(), truth.to_vec());
-    metrics(&r, &Trajectory::new(input.frames.clone(), names, sol.positions))
-        .unwrap()
-        .mpe_mm
-        .unwrap()
+    metrics(
+        &r,
+        &Trajectory::new(input.frames.clone(), names, sol.positions),
+    )
+    .unwrap()
+    .mpe_mm
+    .unwrap()
 }
 
 #[test]
@@ -171,7 +174,10 @@ fn the_loader_gives_each_frame_the_chains_extrinsics() {
             };
             for i in 0..3 {
                 for j in 0..3 {
-                    assert!((got.r[i][j] - want.r[i][j]).abs() < 1e-9, "cam {c} frame {f}");
+                    assert!(
+                        (got.r[i][j] - want.r[i][j]).abs() < 1e-9,
+                        "cam {c} frame {f}"
+                    );
                 }
                 assert!((got.t[i] - want.t[i]).abs() < 1e-9, "cam {c} frame {f}");
             }
@@ -179,7 +185,10 @@ fn the_loader_gives_each_frame_the_chains_extrinsics() {
     }
     // A rotating camera's centre moves (the lever arm); the static one's does not.
     let c0 = input.cameras[0].extrinsics_at(0).unwrap().centre();
-    let c1 = input.cameras[0].extrinsics_at(N as i64 - 1).unwrap().centre();
+    let c1 = input.cameras[0]
+        .extrinsics_at(N as i64 - 1)
+        .unwrap()
+        .centre();
     let moved = (0..3).map(|k| (c0[k] - c1[k]).powi(2)).sum::<f64>().sqrt();
     assert!(moved > 0.05, "centre moved {moved} m");
 }
@@ -212,10 +221,7 @@ fn a_frame_with_points_needs_an_angle() {
     let kept: Vec<&str> = text.lines().filter(|l| !l.starts_with("7,")).collect();
     std::fs::write(&p, kept.join("\n")).unwrap();
     let e = load(&dir).err().expect("an error");
-    assert!(
-        e.contains("cam2.csv") && e.contains("frame 7"),
-        "{e}"
-    );
+    assert!(e.contains("cam2.csv") && e.contains("frame 7"), "{e}");
     // A mount for a camera without angles, and angles for no camera, are errors naming the file.
     std::fs::remove_file(&p).unwrap();
     let e = load(&dir).err().expect("an error");

@@ -129,25 +129,26 @@ pub fn parse_encoder_csv(path: &Path, bytes: &[u8]) -> Result<EncoderAngles> {
             }
         }
         let cell = r.fields[ac].trim();
-        let angle = match cell.parse::<f64>() {
-            Ok(v) if v.is_finite() && v.abs() <= MAX_ENCODER_ANGLE_RAD => v,
-            Ok(v) if v.is_finite() => {
-                return Err(IoError::csv(
+        let angle =
+            match cell.parse::<f64>() {
+                Ok(v) if v.is_finite() && v.abs() <= MAX_ENCODER_ANGLE_RAD => v,
+                Ok(v) if v.is_finite() => return Err(IoError::csv(
                     path,
                     line,
                     col(ac, "angle_rad"),
-                    format!("angle {v} rad beyond ±π (expected the published encoder angle in radians)"),
-                ))
-            }
-            _ => {
-                return Err(IoError::csv(
-                    path,
-                    line,
-                    col(ac, "angle_rad"),
-                    format!("expected a finite angle in radians, found `{cell}`"),
-                ))
-            }
-        };
+                    format!(
+                        "angle {v} rad beyond ±π (expected the published encoder angle in radians)"
+                    ),
+                )),
+                _ => {
+                    return Err(IoError::csv(
+                        path,
+                        line,
+                        col(ac, "angle_rad"),
+                        format!("expected a finite angle in radians, found `{cell}`"),
+                    ))
+                }
+            };
         out.frames.push(frame);
         out.angles.push(angle);
         prev_line = line;
@@ -198,9 +199,7 @@ fn mounts_from_value(path: &Path, v: &Value) -> Result<BTreeMap<String, MountSpe
         let Some(mo) = m.as_object() else {
             return Err(j.err(name, format!("expected an object, found {}", kind(m))));
         };
-        let r = mo
-            .get("r_cm")
-            .ok_or_else(|| j.err(&f("r_cm"), "missing"))?;
+        let r = mo.get("r_cm").ok_or_else(|| j.err(&f("r_cm"), "missing"))?;
         let r_cm = j.matrix3(r, &f("r_cm"))?;
         let rtr: [[f64; 3]; 3] = std::array::from_fn(|a| {
             std::array::from_fn(|b| (0..3).map(|k| r_cm[k][a] * r_cm[k][b]).sum())

@@ -760,9 +760,7 @@ fn read_rig_files(
     let rd = std::fs::read_dir(&enc).map_err(|e| IoError::io(&enc, e))?;
     for e in rd {
         let p = e.map_err(|e| IoError::io(&enc, e))?.path();
-        let is_csv = p
-            .extension()
-            .is_some_and(|x| x.eq_ignore_ascii_case("csv"));
+        let is_csv = p.extension().is_some_and(|x| x.eq_ignore_ascii_case("csv"));
         let stem = p.file_stem().map(|s| s.to_string_lossy().into_owned());
         if let (true, Some(stem)) = (is_csv, stem) {
             if !known.contains(&stem.as_str()) {

@@ -1,0 +1,119 @@
+//! Command-line hook for `acinonyx rig …` (the binary wires [`RigArgs`] as a subcommand and calls [`run`]).
+
+use crate::calibrate::{run_calibrate, CalibSettings};
+use crate::sync::{report_lines, run_sync, SyncSettings, REPORT_FILE};
+use std::path::PathBuf;
+
+/// Arguments of `rig`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct RigArgs {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: RigCommand,
+}
+
+/// The `rig` subcommands.
+#[derive(clap::Subcommand, Debug, Clone)]
+pub enum RigCommand {
+    /// Synchronise the rig's logs into a trial: TRIAL/encoder/<camera>.csv (frame,angle_rad) for every
+    /// camera with frame stamps, and TRIAL/encoder/sync_report.json.
+    ///
+    /// LOGDIR holds, for camera N (the N-th of the trial's cameras, 1-based): N_timestamps-… (count-<sec><nsec>,
+    /// nanoseconds unpadded), N_encoder_vals-… or a shared encoder_vals-… (ticks, sec.nsec: published Int16
+    /// ticks), and optionally N_terminal_logs-… or a shared terminal_logs-… (`skipping` lines of dropped
+    /// frames). Dropped frames are removed, the remaining frames numbered 0, 1, … in stamp order, and each
+    /// gets the encoder angle interpolated linearly at its stamp + the latency (Int16 wrap unwrapped).
+    Sync {
+        /// Folder of the rig's logs of one recording.
+        logdir: PathBuf,
+        /// Trial folder to write encoder/ into.
+        #[arg(long)]
+        trial: PathBuf,
+        /// Encoder angle taken at frame stamp + this (ms): the encoder's stamps lag the frames' by it.
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        latency_ms: f64,
+        /// Frames farther than this from any encoder sample get no angle (ms).
+        #[arg(long, default_value_t = 50.0)]
+        max_gap_ms: f64,
+    },
+    /// Calibrate the camera-on-motor mounts (R_CM, c_CM, per-frame encoder errors) from a static
+    /// checkerboard seen while the motor turns: CALIBDIR holds scene.json (the cameras at encoder zero),
+    /// board.csv (corner,x,y,z), corners.csv (frame,camera,corner,x,y) and encoder/<camera>.csv.
+    Calibrate {
+        /// Calibration folder.
+        calibdir: PathBuf,
+        /// Output mount file ({camera: {r_cm, c_cm_m, sd, …}}); as TRIAL/encoder/mount.json it is read by
+        /// reconstruct.
+        #[arg(long)]
+        out: PathBuf,
+        /// Corner detection noise σ (px).
+        #[arg(long, default_value_t = 0.5)]
+        corner_sd_px: f64,
+    },
+}
+
+/// Run a `rig` subcommand, printing its report.
+pub fn run(args: &RigArgs) -> anyhow::Result<()> {
+    match &args.command {
+        RigCommand::Sync {
+            logdir,
+            trial,
+            latency_ms,
+            max_gap_ms,
+        } => {
+            let r = run_sync(
+                logdir,
+                trial,
+                SyncSettings {
+                    latency_ms: *latency_ms,
+                    max_gap_ms: *max_gap_ms,
+                },
+            )?;
+            for l in report_lines(&r) {
+                println!("{l}");
+            }
+            println!("report: {}", trial.join(REPORT_FILE).display());
+        }
+        RigCommand::Calibrate {
+            calibdir,
+            out,
+            corner_sd_px,
+        } => {
+            if !(corner_sd_px.is_finite() && *corner_sd_px > 0.0) {
+                anyhow::bail!("--corner-sd-px {corner_sd_px}: expected a positive number");
+            }
+            let res = run_calibrate(
+                calibdir,
+                out,
+                CalibSettings {
+                    corner_sd_px: *corner_sd_px,
+                    ..Default::default()
+                },
+            )?;
+            for m in &res {
+                println!(
+                    "{}: alpha {:.4}° ± {:.4}°, gamma {:.4}° ± {:.4}°, c_CM [{:.1}, {:.1}, {:.1}] ± [{:.1}, {:.1}, {:.1}] mm; \
+                     {} corners in {} frames over {:.1}°, RMS {:.3} px, {} iterations",
+                    m.camera,
+                    m.angles_deg[1],
+                    m.sd.alpha_deg,
+                    m.angles_deg[2],
+                    m.sd.gamma_deg,
+                    m.c_cm_m[0] * 1e3,
+                    m.c_cm_m[1] * 1e3,
+                    m.c_cm_m[2] * 1e3,
+                    m.sd.c_cm_mm[0],
+                    m.sd.c_cm_mm[1],
+                    m.sd.c_cm_mm[2],
+                    m.corners,
+                    m.frames,
+                    m.angle_span_deg,
+                    m.rms_px,
+                    m.iterations
+                );
+            }
+            println!("mounts: {}", out.display());
+        }
+    }
+    Ok(())
+}

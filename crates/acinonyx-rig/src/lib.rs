@@ -1,0 +1,13 @@
+//! # acinonyx-rig — the rotating-camera rig's workflows
+//!
+//! * [`sync`]: `rig sync` — the rig's Jetson logs (tracker-reference.md §10) to a trial's per-frame encoder
+//!   angles `encoder/<camera>.csv` (docs/rig-format.md), with a report of the matching;
+//! * [`calibrate`]: `rig calibrate` — the camera-on-motor transform (R_CM, c_CM) and per-frame encoder
+//!   errors from a static checkerboard seen while the motor turns (§9), by robust least squares on
+//!   `acinonyx-solver`, written as `mount.json`.
+//!
+//! The CLI wires [`cli::RigArgs`] and calls [`cli::run`].
+
+pub mod calibrate;
+pub mod cli;
+pub mod sync;
