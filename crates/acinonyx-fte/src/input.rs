@@ -152,7 +152,8 @@ impl Input {
     pub(crate) fn n_frames(&self) -> usize {
         self.frames.len()
     }
-    pub(crate) fn extrinsics(&self, f: usize) -> Result<Vec<Extrinsics>, FteError> {
+    /// Every camera's extrinsics at frame index `f`.
+    pub fn extrinsics(&self, f: usize) -> Result<Vec<Extrinsics>, FteError> {
         self.cameras
             .iter()
             .map(|c| {

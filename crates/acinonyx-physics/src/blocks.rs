@@ -1,0 +1,301 @@
+//! The physics residual blocks. Every block's Jacobian is exact (tests compare them with central
+//! finite differences).
+
+use crate::grf::{edges, EDGES};
+use acinonyx_dynamics::{Dynamics, Stencil};
+use acinonyx_model::Skeleton;
+use acinonyx_solver::CostFunction;
+use std::sync::Arc;
+
+/// Equations of motion of frame n: residual `weight·r(q_n, q̇_n, q̈_n, m g τ, F)/(m g)` with q̇, q̈ from
+/// the three frames of the stencil, τ in body weights and, for every foot in stance at n, the force
+/// `m g Σ λ_i e_i` of its pyramid-edge coefficients ([`crate::grf`]). Parameter blocks: the three
+/// frames' coordinates (oldest first), the frame's torques, then one edge-coefficient block per stance
+/// foot in `stance_feet` order. Feet not listed carry no force (flight).
+pub struct EomBlock {
+    /// The dynamics (skeleton with inertias, motors, feet).
+    pub dynamics: Arc<Dynamics>,
+    /// Finite-difference stencil of the states.
+    pub stencil: Stencil,
+    /// Frame rate (Hz).
+    pub fps: f64,
+    /// Weight on r/(m g): the paper's √10⁴ = 100.
+    pub weight: f64,
+    /// Friction coefficient of the pyramid.
+    pub mu: f64,
+    /// Feet in stance at this frame (indices into the skeleton's feet).
+    pub stance_feet: Vec<usize>,
+}
+
+impl CostFunction for EomBlock {
+    fn num_residuals(&self) -> usize {
+        self.dynamics.n_coords()
+    }
+    fn evaluate(&self, params: &[&[f64]], r: &mut [f64], jac: Option<&mut [Vec<f64>]>) -> bool {
+        let dy = &self.dynamics;
+        let (p, k, nf) = (dy.n_coords(), dy.n_torques(), dy.n_feet());
+        let bw = dy.body_weight();
+        let [q, dq, ddq] = self.stencil.states([params[0], params[1], params[2]], self.fps);
+        let tau: Vec<f64> = params[3].iter().map(|t| t * bw).collect();
+        let mut forces = vec![0.0; 3 * nf];
+        for (s, &foot) in self.stance_feet.iter().enumerate() {
+            let f = crate::grf::force(self.mu, params[4 + s]);
+            for c in 0..3 {
+                forces[3 * foot + c] = f[c] * bw;
+            }
+        }
+        let scale = self.weight / bw;
+        match jac {
+            None => match dy.eom_residual(&q, &dq, &ddq, &tau, &forces) {
+                Ok(res) => {
+                    for (o, v) in r.iter_mut().zip(res) {
+                        *o = scale * v;
+                    }
+                }
+                Err(_) => return false,
+            },
+            Some(j) => {
+                let Ok(e) = dy.eom_jacobian(&q, &dq, &ddq, &tau, &forces) else {
+                    return false;
+                };
+                for (o, v) in r.iter_mut().zip(&e.residual) {
+                    *o = scale * v;
+                }
+                let w = self.stencil.window_jacobians(&e, self.fps);
+                for b in 0..3 {
+                    for (o, v) in j[b].iter_mut().zip(&w[b]) {
+                        *o = scale * v;
+                    }
+                }
+                for (o, v) in j[3].iter_mut().zip(&e.d_tau) {
+                    *o = scale * bw * v;
+                }
+                let ed = edges(self.mu);
+                for (s, &foot) in self.stance_feet.iter().enumerate() {
+                    let jb = &mut j[4 + s];
+                    for i in 0..p {
+                        for (l, ei) in ed.iter().enumerate() {
+                            let mut v = 0.0;
+                            for c in 0..3 {
+                                v += e.d_force[i * 3 * nf + 3 * foot + c] * ei[c];
+                            }
+                            jb[i * EDGES + l] = scale * bw * v;
+                        }
+                    }
+                }
+                let _ = k;
+            }
+        }
+        r.iter().all(|v| v.is_finite())
+    }
+}
+
+/// Joint-torque magnitude: residual `√weight·τ` (τ in body weights; the paper's Σ Tc² at weight 1).
+/// Parameter block: one frame's torques. Linear.
+pub struct TorqueBlock {
+    /// Number of torques.
+    pub n: usize,
+    /// √weight.
+    pub sqrt_weight: f64,
+}
+
+impl CostFunction for TorqueBlock {
+    fn num_residuals(&self) -> usize {
+        self.n
+    }
+    fn evaluate(&self, params: &[&[f64]], r: &mut [f64], jac: Option<&mut [Vec<f64>]>) -> bool {
+        for (o, t) in r.iter_mut().zip(params[0]) {
+            *o = self.sqrt_weight * t;
+        }
+        if let Some(j) = jac {
+            j[0].fill(0.0);
+            for i in 0..self.n {
+                j[0][i * self.n + i] = self.sqrt_weight;
+            }
+        }
+        r.iter().all(|v| v.is_finite())
+    }
+    fn is_linear(&self) -> bool {
+        true
+    }
+}
+
+/// Marker smoothness over three consecutive frames: residual `√weight·fps²·(p_{n+2} − 2p_{n+1} + p_n)`
+/// for every marker and axis (m/s² scaled), so that the block's cost is the paper's
+/// `0.1·fps⁻²·‖fps²Δ²p‖²` with weight 0.1·fps⁻². Parameter blocks: the three frames' coordinates.
+pub struct SmoothnessBlock {
+    /// The skeleton (its markers).
+    pub skeleton: Arc<Skeleton>,
+    /// Frame rate (Hz).
+    pub fps: f64,
+    /// Weight of ‖fps²Δ²p‖² (the paper: 0.1·fps⁻²).
+    pub weight: f64,
+}
+
+impl CostFunction for SmoothnessBlock {
+    fn num_residuals(&self) -> usize {
+        3 * self.skeleton.n_markers()
+    }
+    fn evaluate(&self, params: &[&[f64]], r: &mut [f64], jac: Option<&mut [Vec<f64>]>) -> bool {
+        let sk = &self.skeleton;
+        let (l, p) = (sk.n_markers(), sk.n_coords());
+        let s = self.weight.sqrt() * self.fps * self.fps;
+        let c = [s, -2.0 * s, s];
+        r.fill(0.0);
+        match jac {
+            None => {
+                for b in 0..3 {
+                    let m: Vec<[f64; 3]> = sk.markers(params[b]);
+                    for (i, mp) in m.iter().enumerate() {
+                        for a in 0..3 {
+                            r[3 * i + a] += c[b] * mp[a];
+                        }
+                    }
+                }
+            }
+            Some(j) => {
+                let mut pos = vec![[0.0; 3]; l];
+                let mut fk = vec![0.0; 3 * l * p];
+                for b in 0..3 {
+                    sk.markers_with_jacobian(params[b], &mut pos, &mut fk);
+                    for (i, mp) in pos.iter().enumerate() {
+                        for a in 0..3 {
+                            r[3 * i + a] += c[b] * mp[a];
+                        }
+                    }
+                    for (o, v) in j[b].iter_mut().zip(&fk) {
+                        *o = c[b] * v;
+                    }
+                }
+            }
+        }
+        r.iter().all(|v| v.is_finite())
+    }
+}
+
+/// One-sided quadratic penalty `weight·max(0, g)` of a constraint value g (violated when positive),
+/// and its slope.
+#[inline]
+fn hinge(g: f64, weight: f64) -> (f64, f64) {
+    if g > 0.0 {
+        (weight * g, weight)
+    } else {
+        (0.0, 0.0)
+    }
+}
+
+/// In stance: the foot within `band` of the ground, |z − ground| ≤ band, as the penalty
+/// `weight·max(0, |z − ground| − band)`. Parameter block: the frame's coordinates.
+pub struct FootBandBlock {
+    /// The dynamics (its feet).
+    pub dynamics: Arc<Dynamics>,
+    /// Foot index.
+    pub foot: usize,
+    /// Ground height (world z, m).
+    pub ground: f64,
+    /// Half-width of the band (m; the paper 0.10, force-plate trials 0.03).
+    pub band: f64,
+    /// Penalty weight (per metre of violation).
+    pub weight: f64,
+}
+
+impl CostFunction for FootBandBlock {
+    fn num_residuals(&self) -> usize {
+        1
+    }
+    fn evaluate(&self, params: &[&[f64]], r: &mut [f64], jac: Option<&mut [Vec<f64>]>) -> bool {
+        let q = params[0];
+        let p = q.len();
+        let Ok(feet) = self.dynamics.feet(q, &vec![0.0; p]) else {
+            return false;
+        };
+        let f = &feet[self.foot];
+        let h = f.position[2] - self.ground;
+        let (v, slope) = hinge(h.abs() - self.band, self.weight);
+        r[0] = v;
+        if let Some(j) = jac {
+            let sign = if h >= 0.0 { 1.0 } else { -1.0 };
+            for c in 0..p {
+                j[0][c] = slope * sign * f.jacobian[2 * p + c];
+            }
+        }
+        r[0].is_finite()
+    }
+}
+
+/// In stance: no slip, the foot's horizontal speed (L∞, as the paper's γ ≥ D_i·v_xy) at most `max_speed`,
+/// as the penalties `weight·max(0, |v_x| − max)`, `weight·max(0, |v_y| − max)` with v = J_foot(q_n) q̇_n,
+/// q̇_n = (q_{n+1} − q_{n−1})·fps/2. Parameter blocks: frames n−1, n, n+1.
+pub struct NoSlipBlock {
+    /// The dynamics (its feet).
+    pub dynamics: Arc<Dynamics>,
+    /// Foot index.
+    pub foot: usize,
+    /// Frame rate (Hz).
+    pub fps: f64,
+    /// Largest horizontal speed (m/s; the paper 1).
+    pub max_speed: f64,
+    /// Penalty weight (per m/s of violation).
+    pub weight: f64,
+}
+
+impl CostFunction for NoSlipBlock {
+    fn num_residuals(&self) -> usize {
+        2
+    }
+    fn evaluate(&self, params: &[&[f64]], r: &mut [f64], jac: Option<&mut [Vec<f64>]>) -> bool {
+        let q = params[1];
+        let p = q.len();
+        let h = 0.5 * self.fps;
+        let dq: Vec<f64> = (0..p).map(|i| h * (params[2][i] - params[0][i])).collect();
+        let Ok(feet) = self.dynamics.feet(q, &dq) else {
+            return false;
+        };
+        let f = &feet[self.foot];
+        let mut jac = jac;
+        if let Some(j) = jac.as_deref_mut() {
+            for b in j.iter_mut() {
+                b.fill(0.0);
+            }
+        }
+        for a in 0..2 {
+            let v = f.velocity[a];
+            let (val, slope) = hinge(v.abs() - self.max_speed, self.weight);
+            r[a] = val;
+            if let Some(j) = jac.as_deref_mut() {
+                let s = slope * if v >= 0.0 { 1.0 } else { -1.0 };
+                for c in 0..p {
+                    let jv = f.jacobian[a * p + c];
+                    j[0][a * p + c] = -s * h * jv;
+                    j[1][a * p + c] = s * f.dvelocity_dq[a * p + c];
+                    j[2][a * p + c] = s * h * jv;
+                }
+            }
+        }
+        r.iter().all(|v| v.is_finite())
+    }
+}
+
+/// The vertical limit Fz ≤ `max` body weights of one foot at one frame, Fz = Σ λ_i, as the penalty
+/// `weight·max(0, Σλ − max)`. Parameter block: the foot's edge coefficients.
+pub struct GrfLimitBlock {
+    /// Largest vertical force (body weights; the paper 5, force-plate trials 3).
+    pub max: f64,
+    /// Penalty weight (per body weight of violation).
+    pub weight: f64,
+}
+
+impl CostFunction for GrfLimitBlock {
+    fn num_residuals(&self) -> usize {
+        1
+    }
+    fn evaluate(&self, params: &[&[f64]], r: &mut [f64], jac: Option<&mut [Vec<f64>]>) -> bool {
+        let fz: f64 = params[0].iter().sum();
+        let (v, slope) = hinge(fz - self.max, self.weight);
+        r[0] = v;
+        if let Some(j) = jac {
+            j[0].fill(slope);
+        }
+        r[0].is_finite()
+    }
+}
