@@ -38,6 +38,7 @@ mod zero_pose;
 pub use build::{build, FteProblem};
 pub use evaluate::{acinoset_objective, reprojection_errors, stats, without_gross_outliers};
 pub use init::initialise;
+pub use zero_pose::trunk_marker;
 pub use input::{
     default_max_iterations, FteError, Input, Options, DEFAULT_SIDE_SLIP_SIGMA,
     MONOCULAR_MAX_ITERATIONS,

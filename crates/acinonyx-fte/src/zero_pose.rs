@@ -46,6 +46,12 @@ pub(crate) fn zero_pose(sk: &Skeleton) -> Result<ZeroPose, FteError> {
     })
 }
 
+/// Index of the trunk marker (the one nearest the zero pose's marker centroid): the body velocity the
+/// no-side-slip term ([`crate::problem::SideSlip`]) uses.
+pub fn trunk_marker(sk: &Skeleton) -> Result<usize, FteError> {
+    Ok(zero_pose(sk)?.trunk)
+}
+
 fn find_yaw(sk: &Skeleton) -> Option<(usize, f64)> {
     let q0 = vec![0.0; sk.n_coords()];
     let base: Vec<[f64; 3]> = sk.markers(&q0);

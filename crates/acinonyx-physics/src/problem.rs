@@ -8,7 +8,7 @@ use crate::grf::EDGES;
 use crate::schedule::Schedule;
 use crate::{PhysicsError, Result};
 use acinonyx_dynamics::{Dynamics, Stencil};
-use acinonyx_fte::problem::{FrameMeasurements, Obs};
+use acinonyx_fte::problem::{FrameMeasurements, Obs, SideSlip};
 use acinonyx_fte::{FteProblem, Input};
 use acinonyx_prior::Prior;
 use acinonyx_solver::{LossFunction, Problem, SolverOptions};
@@ -42,6 +42,8 @@ pub struct PhysicsOptions {
     pub slip_penalty: f64,
     /// Penalty weight of the vertical limit (per body weight of violation).
     pub fz_penalty: f64,
+    /// With one camera: σ (m/s) of the kinematic FTE's no-side-slip term (`None`: left out).
+    pub side_slip: Option<f64>,
     /// Finite-difference stencil of q̇, q̈.
     pub stencil: Stencil,
     /// Solver settings.
@@ -63,6 +65,7 @@ impl Default for PhysicsOptions {
             band_penalty: 1e3,
             slip_penalty: 1e2,
             fz_penalty: 1e2,
+            side_slip: None,
             stencil: Stencil::Central,
             solver: SolverOptions {
                 max_iterations: 60,
@@ -261,6 +264,28 @@ pub fn build(
         }
     }
     let _ = p;
+    if let (1, Some(sigma)) = (input.cameras.len(), opts.side_slip) {
+        if let (Some(front), Some(back)) =
+            (sk.marker_index("neck_base"), sk.marker_index("tail_base"))
+        {
+            let mid = acinonyx_fte::trunk_marker(sk)?;
+            for f in 1..n - 1 {
+                pr.add_residual_block(
+                    "side_slip",
+                    Box::new(SideSlip {
+                        skeleton: sk.clone(),
+                        front,
+                        back,
+                        mid,
+                        fps: input.fps,
+                        sigma,
+                    }),
+                    None,
+                    &[q_blocks[f - 1], q_blocks[f], q_blocks[f + 1]],
+                );
+            }
+        }
+    }
     // The pose prior on the coordinates' blocks.
     if let (Some(prior), true) = (prior, opts.pose_weight > 0.0) {
         let mut fp = FteProblem {

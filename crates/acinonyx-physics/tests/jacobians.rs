@@ -1,0 +1,156 @@
+//! Every physics residual block's Jacobian against central finite differences
+//! (`acinonyx_solver::check_jacobians`), on random states of cheetah-24: the equations of motion with
+//! stance feet, the torque term, marker smoothness, the foot-height band and no-slip (both inside and
+//! outside their feasible sets, where the penalties are active) and the vertical-force limit.
+
+use acinonyx_dynamics::{Dynamics, Stencil};
+use acinonyx_physics::{EomBlock, FootBandBlock, GrfLimitBlock, NoSlipBlock, SmoothnessBlock, TorqueBlock};
+use acinonyx_solver::{check_jacobians, CostFunction};
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+use std::sync::Arc;
+
+/// Finite-difference step (radians, metres, body weights).
+const STEP: f64 = 1e-6;
+/// Largest accepted difference, relative to max(1, |analytic|).
+const TOL: f64 = 1e-5;
+
+fn dynamics() -> Arc<Dynamics> {
+    Arc::new(Dynamics::new(&acinonyx_model::cheetah24("jules")).unwrap())
+}
+
+/// Three consecutive frames of a random pose moving at a random rate, 90 fps.
+fn window(rng: &mut StdRng, p: usize) -> [Vec<f64>; 3] {
+    let q: Vec<f64> = (0..p)
+        .map(|i| match i {
+            0..=2 => rng.random_range(-1.0..1.0),
+            5 => 3.0 + rng.random_range(-0.3..0.3),
+            _ => rng.random_range(-0.4..0.4),
+        })
+        .collect();
+    let v: Vec<f64> = (0..p).map(|_| rng.random_range(-0.03..0.03)).collect();
+    let a: Vec<f64> = (0..p).map(|_| rng.random_range(-0.003..0.003)).collect();
+    [-1.0, 0.0, 1.0].map(|t: f64| {
+        (0..p)
+            .map(|i| q[i] + v[i] * t + 0.5 * a[i] * t * t)
+            .collect()
+    })
+}
+
+fn check(name: &str, cost: &dyn CostFunction, params: &[Vec<f64>]) {
+    let refs: Vec<&[f64]> = params.iter().map(|v| v.as_slice()).collect();
+    let worst = check_jacobians(cost, &refs, STEP);
+    assert!(worst < TOL, "{name}: Jacobian differs from finite differences by {worst:e}");
+}
+
+#[test]
+fn eom_block_matches_finite_differences_in_flight_and_in_stance() {
+    let dy = dynamics();
+    let mut rng = StdRng::seed_from_u64(11);
+    let (p, k) = (dy.n_coords(), dy.n_torques());
+    for stance in [vec![], vec![0], vec![1, 2], vec![0, 1, 2, 3]] {
+        for stencil in [Stencil::Central, Stencil::Backward] {
+            let w = window(&mut rng, p);
+            let tau: Vec<f64> = (0..k).map(|_| rng.random_range(-0.2..0.2)).collect();
+            let mut params = vec![w[0].clone(), w[1].clone(), w[2].clone(), tau];
+            for _ in &stance {
+                params.push((0..4).map(|_| rng.random_range(0.0..0.5)).collect());
+            }
+            let block = EomBlock {
+                dynamics: dy.clone(),
+                stencil,
+                fps: 90.0,
+                weight: 100.0,
+                mu: 0.8,
+                stance_feet: stance.clone(),
+            };
+            assert_eq!(block.num_residuals(), p);
+            check(&format!("EOM {stance:?} {stencil:?}"), &block, &params);
+        }
+    }
+}
+
+#[test]
+fn torque_and_limit_blocks_match_finite_differences() {
+    let mut rng = StdRng::seed_from_u64(12);
+    let tau: Vec<f64> = (0..22).map(|_| rng.random_range(-1.0..1.0)).collect();
+    check(
+        "torque",
+        &TorqueBlock {
+            n: 22,
+            sqrt_weight: 1.0,
+        },
+        &[tau],
+    );
+    for lam in [[0.1, 0.2, 0.0, 0.3], [2.0, 1.5, 1.0, 1.0]] {
+        // Below and above the limit of 5 body weights (the second has Σλ = 5.5).
+        check(
+            "grf limit",
+            &GrfLimitBlock {
+                max: 5.0,
+                weight: 100.0,
+            },
+            &[lam.to_vec()],
+        );
+    }
+}
+
+#[test]
+fn smoothness_block_matches_finite_differences() {
+    let dy = dynamics();
+    let sk = Arc::new(dy.skeleton().clone());
+    let mut rng = StdRng::seed_from_u64(13);
+    let w = window(&mut rng, sk.n_coords());
+    check(
+        "smoothness",
+        &SmoothnessBlock {
+            skeleton: sk,
+            fps: 90.0,
+            weight: 0.1 / (90.0 * 90.0),
+        },
+        &w,
+    );
+}
+
+#[test]
+fn foot_band_and_no_slip_match_finite_differences_where_active_and_not() {
+    let dy = dynamics();
+    let mut rng = StdRng::seed_from_u64(14);
+    let p = dy.n_coords();
+    let mut active = [0, 0];
+    for _ in 0..6 {
+        let w = window(&mut rng, p);
+        let feet = dy.feet(&w[1], &vec![0.0; p]).unwrap();
+        for foot in 0..dy.n_feet() {
+            // Ground at the foot ± 5 cm or 30 cm: inside and outside the ±10 cm band.
+            let off = if foot % 2 == 0 { 0.05 } else { 0.3 };
+            let band = FootBandBlock {
+                dynamics: dy.clone(),
+                foot,
+                ground: feet[foot].position[2] - off,
+                band: 0.10,
+                weight: 1e3,
+            };
+            let refs = [w[1].as_slice()];
+            let mut r = [0.0];
+            assert!(band.evaluate(&refs, &mut r, None));
+            active[0] += usize::from(r[0] > 0.0);
+            check("foot band", &band, &[w[1].clone()]);
+            for max_speed in [0.05, 100.0] {
+                let slip = NoSlipBlock {
+                    dynamics: dy.clone(),
+                    foot,
+                    fps: 90.0,
+                    max_speed,
+                    weight: 100.0,
+                };
+                let refs: Vec<&[f64]> = w.iter().map(|v| v.as_slice()).collect();
+                let mut r = [0.0; 2];
+                assert!(slip.evaluate(&refs, &mut r, None));
+                active[1] += usize::from(r.iter().any(|v| *v > 0.0));
+                check("no slip", &slip, &w);
+            }
+        }
+    }
+    assert!(active[0] > 0 && active[1] > 0, "the penalties were never active: {active:?}");
+}
