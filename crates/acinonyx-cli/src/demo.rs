@@ -239,6 +239,9 @@ pub fn run(a: &DemoArgs) -> Result<()> {
             prior: None,
             no_pose_prior: false,
             no_motion_prior: false,
+            contacts: None,
+            ground_height: None,
+            physics_iterations: None,
             no_plots: false,
         };
         let rec = reconstruct(&args)?;

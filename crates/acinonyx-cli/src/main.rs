@@ -62,6 +62,10 @@ enum Method {
     Fte,
     /// Pairwise triangulation baseline (AcinoSet TRI).
     Tri,
+    /// FTE (data-driven with --prior), then contacts, then the physics stage: equations of motion,
+    /// joint torques and ground reaction forces (skeleton with inertias, e.g. cheetah-24). Also writes
+    /// torques.csv, grf.csv, contacts.json, grf.svg, torques.svg.
+    Physics,
 }
 
 #[derive(clap::Args, Debug)]
@@ -123,6 +127,17 @@ struct ReconstructArgs {
     /// Warm start from a states.csv (e.g. an earlier reconstruction) instead of the data-driven initialisation.
     #[arg(long)]
     init_states: Option<PathBuf>,
+    /// With --method physics: the contact schedule (the paper's contact JSON, e.g. from `acinonyx
+    /// contacts`) instead of detecting it on the kinematic solution.
+    #[arg(long)]
+    contacts: Option<PathBuf>,
+    /// With --method physics: the ground plane's height (m, world z). Default: metadata.json's
+    /// `ground_plane_height`, else the median over feet of each foot's lowest point.
+    #[arg(long)]
+    ground_height: Option<f64>,
+    /// With --method physics: iteration budget of the physics solve.
+    #[arg(long)]
+    physics_iterations: Option<usize>,
     /// Skip the SVG plots.
     #[arg(long)]
     no_plots: bool,
@@ -162,6 +177,7 @@ impl ReconstructArgs {
             method: match self.method {
                 Method::Fte => acinonyx::Method::Fte,
                 Method::Tri => acinonyx::Method::Tri,
+                Method::Physics => acinonyx::Method::Physics,
             },
             fps: self.fps,
             likelihood: self.likelihood,
@@ -172,6 +188,9 @@ impl ReconstructArgs {
             no_pose_prior: self.no_pose_prior,
             no_motion_prior: self.no_motion_prior,
             init_states: self.init_states.clone(),
+            contacts: self.contacts.clone(),
+            ground_height: self.ground_height,
+            physics_iterations: self.physics_iterations,
         }
     }
 }

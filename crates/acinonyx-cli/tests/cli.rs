@@ -625,3 +625,25 @@ fn unknown_animal_in_metadata_names_the_field_and_the_known_animals() {
         assert!(e.contains(f), "`{e}` lacks {f}");
     }
 }
+
+#[test]
+fn physics_on_a_skeleton_without_inertias_is_a_clear_error_and_writes_nothing() {
+    let (_, out) = trial_copy("physics-no-inertia");
+    // The demo trial's AcinoSet skeleton has no masses or inertias.
+    let e = reconstruct_fails(&out, &["--method", "physics", "--no-plots"]);
+    assert!(
+        e.contains("--method physics") && e.contains("inertial") && e.contains("acinoset"),
+        "{e}"
+    );
+    assert_nothing_written(&out);
+}
+
+#[test]
+fn physics_options_on_another_method_are_errors() {
+    let (_, out) = trial_copy("physics-options");
+    let e = reconstruct_fails(&out, &["--contacts", "c.json"]);
+    assert!(e.contains("--contacts applies to --method physics"), "{e}");
+    let e = reconstruct_fails(&out, &["--method", "tri", "--ground-height", "0.1"]);
+    assert!(e.contains("--ground-height applies to --method physics"), "{e}");
+    assert_nothing_written(&out);
+}

@@ -17,4 +17,6 @@ pub use builtin::{
     BUILTIN_NAMES, CHEETAH24_COORDS, CHEETAH_ANIMALS,
 };
 pub use fk::{Frames, Real};
-pub use spec::{Foot, FootSpec, Motor, MotorSpec, Skeleton, SkeletonError, SkeletonSpec};
+pub use spec::{
+    Foot, FootSpec, MarkerSpec, Motor, MotorSpec, Skeleton, SkeletonError, SkeletonSpec,
+};

@@ -299,3 +299,151 @@ impl CostFunction for GrfLimitBlock {
         r[0].is_finite()
     }
 }
+
+/// The link centres of mass as the markers of a skeleton (one per link, `com_<link>`), so that the
+/// model's analytic marker Jacobians give the COM's Jacobian; with the link masses.
+#[derive(Clone, Debug)]
+pub struct ComPoints {
+    /// The skeleton whose markers are the link centres of mass.
+    pub skeleton: Skeleton,
+    /// Mass of each link (kg).
+    pub masses: Vec<f64>,
+    /// Total mass (kg).
+    pub total: f64,
+}
+
+impl ComPoints {
+    /// The COM points of `dynamics`' skeleton.
+    pub fn new(dynamics: &Dynamics) -> crate::Result<Self> {
+        let sk = dynamics.skeleton();
+        let mut spec = sk.spec.clone();
+        spec.markers = sk
+            .links
+            .iter()
+            .map(|l| acinonyx_model::MarkerSpec {
+                name: format!("com_{}", l.name),
+                link: l.name.clone(),
+                offset: l.com,
+                sigma_px: 1.0,
+            })
+            .collect();
+        let skeleton = Skeleton::from_spec(spec, "the link centres of mass")
+            .map_err(|e| crate::PhysicsError::Invalid(e.to_string()))?;
+        let masses: Vec<f64> = sk.links.iter().map(|l| l.mass.unwrap_or(0.0)).collect();
+        Ok(ComPoints {
+            skeleton,
+            total: dynamics.total_mass(),
+            masses,
+        })
+    }
+
+    /// The COM (m) and, with `jac`, its 3 × P Jacobian (row-major).
+    pub fn com(&self, q: &[f64], jac: Option<&mut [f64]>) -> [f64; 3] {
+        let (l, p) = (self.skeleton.n_markers(), self.skeleton.n_coords());
+        let mut c = [0.0; 3];
+        match jac {
+            None => {
+                for (pt, m) in self.skeleton.markers(q).iter().zip(&self.masses) {
+                    for k in 0..3 {
+                        c[k] += m * pt[k] / self.total;
+                    }
+                }
+            }
+            Some(j) => {
+                let mut pos = vec![[0.0; 3]; l];
+                let mut fk = vec![0.0; 3 * l * p];
+                self.skeleton.markers_with_jacobian(q, &mut pos, &mut fk);
+                j.fill(0.0);
+                for (i, (pt, m)) in pos.iter().zip(&self.masses).enumerate() {
+                    let w = m / self.total;
+                    for k in 0..3 {
+                        c[k] += w * pt[k];
+                        let row = &fk[(3 * i + k) * p..(3 * i + k + 1) * p];
+                        for (o, v) in j[k * p..(k + 1) * p].iter_mut().zip(row) {
+                            *o += w * v;
+                        }
+                    }
+                }
+            }
+        }
+        c
+    }
+}
+
+/// Newton's second law of the whole body at frame n, with the COM acceleration as the central
+/// difference of the COM positions of frames n−1, n, n+1 (the discrete law the outputs are checked
+/// against): residual `weight·(m·fps²·Δ²c − Σ F − m g)/(m g)` (3). The EOM's translation rows say the
+/// same with the acceleration from the coordinates' differences, which differs from Δ²c by terms of
+/// order (h·ω)² in fast rotations. Parameter blocks: the three frames' coordinates, then one
+/// edge-coefficient block per stance foot.
+pub struct NewtonBlock {
+    /// The link centres of mass.
+    pub com: Arc<ComPoints>,
+    /// Gravity (m/s²).
+    pub gravity: f64,
+    /// Frame rate (Hz).
+    pub fps: f64,
+    /// Weight on the residual in body weights (the EOM's 100).
+    pub weight: f64,
+    /// Friction coefficient of the pyramid.
+    pub mu: f64,
+    /// Number of stance feet (edge-coefficient blocks after the three frames).
+    pub n_stance: usize,
+}
+
+impl CostFunction for NewtonBlock {
+    fn num_residuals(&self) -> usize {
+        3
+    }
+    fn evaluate(&self, params: &[&[f64]], r: &mut [f64], jac: Option<&mut [Vec<f64>]>) -> bool {
+        let p = params[0].len();
+        let h2 = self.fps * self.fps;
+        let coef = [1.0, -2.0, 1.0];
+        // In body weights: m·a/(m g) = a/g.
+        let s = self.weight * h2 / self.gravity;
+        let mut f = [0.0; 3];
+        for b in 0..self.n_stance {
+            let fb = crate::grf::force(self.mu, params[3 + b]);
+            for k in 0..3 {
+                f[k] += fb[k];
+            }
+        }
+        r[0] = 0.0;
+        r[1] = 0.0;
+        r[2] = self.weight;
+        for k in 0..3 {
+            r[k] -= self.weight * f[k];
+        }
+        match jac {
+            None => {
+                for b in 0..3 {
+                    let c = self.com.com(params[b], None);
+                    for k in 0..3 {
+                        r[k] += s * coef[b] * c[k];
+                    }
+                }
+            }
+            Some(j) => {
+                let mut jc = vec![0.0; 3 * p];
+                for b in 0..3 {
+                    let c = self.com.com(params[b], Some(&mut jc));
+                    for k in 0..3 {
+                        r[k] += s * coef[b] * c[k];
+                    }
+                    for (o, v) in j[b].iter_mut().zip(&jc) {
+                        *o = s * coef[b] * v;
+                    }
+                }
+                let ed = edges(self.mu);
+                for b in 0..self.n_stance {
+                    for k in 0..3 {
+                        for (l, e) in ed.iter().enumerate() {
+                            j[3 + b][k * EDGES + l] = -self.weight * e[k];
+                        }
+                    }
+                }
+            }
+        }
+        r.iter().all(|v| v.is_finite())
+    }
+}

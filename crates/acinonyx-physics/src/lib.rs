@@ -6,6 +6,8 @@
 //! * [`EomBlock`]: the equations of motion of one frame, `100·(M q̈ + C + G − B τ − Σ J_footᵀ F)/(m g)`
 //!   (the paper's EOM slack w = r/(m g) at weight 10⁴), with q̇, q̈ from the frame's neighbours by the
 //!   central finite-difference [`Stencil`](acinonyx_dynamics::Stencil);
+//! * [`NewtonBlock`]: Newton's law of the whole body with the COM acceleration by central differences
+//!   of the COM positions (the discrete law the outputs are checked against), at the EOM's weight;
 //! * [`TorqueBlock`]: the joint torques (one per motor axis, in body weights, N·m/(m g)) and their
 //!   magnitude term Σ τ²;
 //! * [`SmoothnessBlock`]: marker smoothness 0.1·fps⁻²·Σ‖fps²Δ²p‖²;
@@ -31,7 +33,8 @@ pub mod schedule;
 pub mod solve;
 
 pub use blocks::{
-    EomBlock, FootBandBlock, GrfLimitBlock, NoSlipBlock, SmoothnessBlock, TorqueBlock,
+    ComPoints, EomBlock, FootBandBlock, GrfLimitBlock, NewtonBlock, NoSlipBlock, SmoothnessBlock,
+    TorqueBlock,
 };
 pub use problem::{build, PhysicsOptions, PhysicsProblem};
 pub use schedule::{estimate_ground, read_contacts, Schedule};

@@ -2,7 +2,8 @@
 //! weights (monocular-reference.md §7) as defaults.
 
 use crate::blocks::{
-    EomBlock, FootBandBlock, GrfLimitBlock, NoSlipBlock, SmoothnessBlock, TorqueBlock,
+    ComPoints, EomBlock, FootBandBlock, GrfLimitBlock, NewtonBlock, NoSlipBlock, SmoothnessBlock,
+    TorqueBlock,
 };
 use crate::grf::EDGES;
 use crate::schedule::Schedule;
@@ -20,6 +21,9 @@ use std::sync::Arc;
 pub struct PhysicsOptions {
     /// Weight of Σ w², w = EOM residual / (m g) (the paper: 10⁴).
     pub eom_weight: f64,
+    /// Weight of Newton's law of the whole body with the COM acceleration by central differences of the
+    /// COM positions, Σ‖(m Δ²c fps² − ΣF − m g)/(m g)‖² (ours; the EOM's weight by default); 0 leaves it out.
+    pub newton_weight: f64,
     /// Weight of Σ τ², τ in body weights (the paper: 1).
     pub torque_weight: f64,
     /// Weight of the marker smoothness Σ‖fps²Δ²p‖² times fps² (the paper: 0.1, i.e. 0.1·fps⁻²).
@@ -54,6 +58,7 @@ impl Default for PhysicsOptions {
     fn default() -> Self {
         PhysicsOptions {
             eom_weight: 1e4,
+            newton_weight: 1e4,
             torque_weight: 1.0,
             smoothness_weight: 0.1,
             pose_weight: 1.0,
@@ -168,6 +173,11 @@ pub fn build(
             );
         }
     }
+    let com_points = if opts.newton_weight > 0.0 {
+        Some(Arc::new(ComPoints::new(&dynamics)?))
+    } else {
+        None
+    };
     // Torques and forces at the EOM frames 1..n−2.
     let mut tau_blocks = vec![None; n];
     let mut grf_blocks = vec![vec![None; nf]; n];
@@ -201,6 +211,23 @@ pub fn build(
                 }),
                 None,
                 &[b],
+            );
+        }
+        if let Some(com) = &com_points {
+            let mut nb = vec![q_blocks[f - 1], q_blocks[f], q_blocks[f + 1]];
+            nb.extend(on.iter().map(|&ft| grf_blocks[f][ft].expect("stance block")));
+            pr.add_residual_block(
+                "newton",
+                Box::new(NewtonBlock {
+                    com: com.clone(),
+                    gravity: dynamics.gravity(),
+                    fps: input.fps,
+                    weight: opts.newton_weight.sqrt(),
+                    mu: opts.mu,
+                    n_stance: on.len(),
+                }),
+                None,
+                &nb,
             );
         }
         pr.add_residual_block(

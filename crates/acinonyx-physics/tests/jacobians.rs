@@ -4,7 +4,10 @@
 //! outside their feasible sets, where the penalties are active) and the vertical-force limit.
 
 use acinonyx_dynamics::{Dynamics, Stencil};
-use acinonyx_physics::{EomBlock, FootBandBlock, GrfLimitBlock, NoSlipBlock, SmoothnessBlock, TorqueBlock};
+use acinonyx_physics::{
+    ComPoints, EomBlock, FootBandBlock, GrfLimitBlock, NewtonBlock, NoSlipBlock, SmoothnessBlock,
+    TorqueBlock,
+};
 use acinonyx_solver::{check_jacobians, CostFunction};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
@@ -153,4 +156,31 @@ fn foot_band_and_no_slip_match_finite_differences_where_active_and_not() {
         }
     }
     assert!(active[0] > 0 && active[1] > 0, "the penalties were never active: {active:?}");
+}
+
+#[test]
+fn newton_block_matches_finite_differences_and_its_com_is_the_dynamics_com() {
+    let dy = dynamics();
+    let com = Arc::new(ComPoints::new(&dy).unwrap());
+    let mut rng = StdRng::seed_from_u64(15);
+    let p = dy.n_coords();
+    for n_stance in [0, 1, 3] {
+        let w = window(&mut rng, p);
+        let c = com.com(&w[1], None);
+        let d = dy.centre_of_mass(&w[1]).unwrap();
+        assert!((0..3).all(|k| (c[k] - d[k]).abs() < 1e-12), "{c:?} vs {d:?}");
+        let mut params = w.to_vec();
+        for _ in 0..n_stance {
+            params.push((0..4).map(|_| rng.random_range(0.0..0.5)).collect());
+        }
+        let block = NewtonBlock {
+            com: com.clone(),
+            gravity: dy.gravity(),
+            fps: 90.0,
+            weight: 100.0,
+            mu: 0.8,
+            n_stance,
+        };
+        check(&format!("Newton, {n_stance} stance feet"), &block, &params);
+    }
 }

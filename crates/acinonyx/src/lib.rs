@@ -24,6 +24,7 @@
 
 pub mod options;
 pub mod output;
+pub mod physics;
 pub mod plots;
 pub mod run;
 pub mod states;

@@ -11,6 +11,9 @@ pub enum Method {
     Fte,
     /// AcinoSet's pairwise triangulation baseline (no skeleton fit, no states).
     Tri,
+    /// The kinematic FTE (data-driven with a prior), then contacts, then the physics stage: equations of
+    /// motion, joint torques and ground reaction forces (needs a skeleton with inertias, motors, feet).
+    Physics,
 }
 
 impl Method {
@@ -19,6 +22,7 @@ impl Method {
         match self {
             Method::Fte => "fte",
             Method::Tri => "tri",
+            Method::Physics => "physics",
         }
     }
 }
@@ -57,6 +61,14 @@ pub struct ReconstructOptions {
     pub no_motion_prior: bool,
     /// Warm start from a states.csv instead of the data-driven initialisation.
     pub init_states: Option<PathBuf>,
+    /// `--method physics`: the contact schedule (the paper's contact JSON) instead of detecting it.
+    pub contacts: Option<PathBuf>,
+    /// `--method physics`: the ground plane's height (m, world z); default metadata.json's
+    /// `ground_plane_height`, else estimated from the kinematic solution's feet.
+    pub ground_height: Option<f64>,
+    /// `--method physics`: iteration budget of the physics solve (default
+    /// [`acinonyx_physics::PhysicsOptions`]'s).
+    pub physics_iterations: Option<usize>,
 }
 
 impl Default for ReconstructOptions {
@@ -77,6 +89,9 @@ impl Default for ReconstructOptions {
             no_pose_prior: false,
             no_motion_prior: false,
             init_states: None,
+            contacts: None,
+            ground_height: None,
+            physics_iterations: None,
         }
     }
 }
@@ -134,6 +149,24 @@ impl ReconstructOptions {
                 );
             }
         }
+        if self.method != Method::Physics {
+            let physics_only = [
+                (self.contacts.is_some(), "--contacts"),
+                (self.ground_height.is_some(), "--ground-height"),
+                (self.physics_iterations.is_some(), "--physics-iterations"),
+            ];
+            if let Some((_, name)) = physics_only.iter().find(|(set, _)| *set) {
+                bail!("{name} applies to --method physics only");
+            }
+        }
+        if let Some(g) = self.ground_height {
+            if !(g.is_finite() && g.abs() <= 1000.0) {
+                bail!("--ground-height must be a finite height (m), got {g}");
+            }
+        }
+        if self.physics_iterations == Some(0) {
+            bail!("--physics-iterations must be at least 1");
+        }
         if self.prior.is_none() && (self.no_pose_prior || self.no_motion_prior) {
             bail!("--no-pose-prior and --no-motion-prior need --prior");
         }
@@ -187,5 +220,16 @@ mod tests {
             "--prior applies to --method fte",
         );
         bad(|o| o.no_pose_prior = true, "need --prior");
+        bad(
+            |o| o.contacts = Some("c.json".into()),
+            "--contacts applies to --method physics",
+        );
+        bad(
+            |o| {
+                o.method = Method::Physics;
+                o.ground_height = Some(f64::NAN)
+            },
+            "--ground-height",
+        );
     }
 }

@@ -82,9 +82,58 @@ pub fn states_csv(frames: &[i64], names: &[String], q: &[Vec<f64>]) -> Result<St
     Ok(s)
 }
 
+/// Every value finite, or an error naming the file and frame (outputs never hold NaN).
+fn finite_row(file: &str, frame: i64, v: impl IntoIterator<Item = f64>) -> Result<()> {
+    if v.into_iter().any(|x| !x.is_finite()) {
+        bail!("{file}: frame {frame}: a non-finite value; nothing written");
+    }
+    Ok(())
+}
+
+/// `frame,x,y,z,vx,vy,vz` (m, m/s): the centre of mass with forward-difference velocities
+/// `v_k = fps·(c_{k+1} − c_k)` (the convention of the monocular paper's CVE); the last frame, which has
+/// no successor, repeats the previous velocity.
+pub fn com_csv(frames: &[i64], com: &acinonyx_dynamics::ComTrajectory) -> Result<String> {
+    let mut s = String::from("frame,x,y,z,vx,vy,vz\n");
+    let mut last = None;
+    for (k, f) in frames.iter().enumerate() {
+        let p = com.position[k];
+        let v = com.velocity[k].or(last).unwrap_or([0.0; 3]);
+        last = Some(v);
+        finite_row("com.csv", *f, p.iter().chain(&v).copied())?;
+        writeln!(s, "{f},{},{},{},{},{},{}", p[0], p[1], p[2], v[0], v[1], v[2]).unwrap();
+    }
+    Ok(s)
+}
+
+/// `frame` + one column per motor axis (N·m).
+pub fn torques_csv(k: &crate::physics::Kinetics) -> Result<String> {
+    let mut s = format!("frame,{}\n", k.torque_names.join(","));
+    for (f, t) in k.frames.iter().zip(&k.torques) {
+        finite_row("torques.csv", *f, t.iter().copied())?;
+        let cells: Vec<String> = t.iter().map(|v| format!("{v}")).collect();
+        writeln!(s, "{f},{}", cells.join(",")).unwrap();
+    }
+    Ok(s)
+}
+
+/// `frame,foot,fx,fy,fz,in_contact` (N, world frame; in_contact 1 or 0).
+pub fn grf_csv(k: &crate::physics::Kinetics) -> Result<String> {
+    let mut s = String::from("frame,foot,fx,fy,fz,in_contact\n");
+    for ((f, g), st) in k.frames.iter().zip(&k.grf).zip(&k.stance) {
+        for ((name, v), on) in k.feet.iter().zip(g).zip(st) {
+            finite_row("grf.csv", *f, v.iter().copied())?;
+            writeln!(s, "{f},{name},{},{},{},{}", v[0], v[1], v[2], u8::from(*on)).unwrap();
+        }
+    }
+    Ok(s)
+}
+
 impl Reconstruction {
-    /// Every output file of this run, rendered: positions.csv, states.csv (FTE), summary.json and, with
-    /// `plots` (and a font), reprojection.svg and trajectory.svg.
+    /// Every output file of this run, rendered: positions.csv, states.csv (FTE, physics), com.csv (with
+    /// a skeleton that has inertias), torques.csv, grf.csv and contacts.json (physics), summary.json
+    /// and, with `plots` (and a font), reprojection.svg, trajectory.svg and (physics) grf.svg,
+    /// torques.svg.
     pub fn files(&self, plots: bool) -> Result<Vec<(String, Vec<u8>)>> {
         let mut files = vec![(
             "positions.csv".to_string(),
@@ -100,7 +149,19 @@ impl Reconstruction {
             "uncertainty.csv".into(),
             uncertainty_csv(&self.frames, &self.markers, &self.uncertainty).into_bytes(),
         ));
+        if let Some(c) = &self.com {
+            files.push(("com.csv".into(), com_csv(&self.frames, c)?.into_bytes()));
+        }
+        if let Some(k) = &self.kinetics {
+            files.push(("torques.csv".into(), torques_csv(k)?.into_bytes()));
+            files.push(("grf.csv".into(), grf_csv(k)?.into_bytes()));
+            files.push(("contacts.json".into(), k.contacts_json.clone().into_bytes()));
+        }
         if plots && acinonyx_plot::font_available() {
+            if let Some(k) = &self.kinetics {
+                files.push(("grf.svg".into(), crate::plots::grf_svg(k)?.into_bytes()));
+                files.push(("torques.svg".into(), crate::plots::torques_svg(k)?.into_bytes()));
+            }
             files.push((
                 "reprojection.svg".into(),
                 crate::plots::reprojection_svg(&self.cameras, &self.markers, &self.reprojection)?

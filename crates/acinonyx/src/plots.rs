@@ -197,6 +197,123 @@ pub fn trajectory_svg(markers: &[String], pos: &[Vec<Option<[f64; 3]>>]) -> Resu
     Ok(s)
 }
 
+/// Ground reaction forces: one panel per foot with Fx, Fy, Fz (N) over the frames, stance shaded.
+pub fn grf_svg(k: &crate::physics::Kinetics) -> Result<String> {
+    let nf = k.feet.len();
+    if k.frames.is_empty() || nf == 0 {
+        bail!("no frames with forces to plot");
+    }
+    let (f0, f1) = (k.frames[0] as f64 - 0.5, *k.frames.last().expect("non-empty") as f64 + 0.5);
+    let fmax = k
+        .grf
+        .iter()
+        .flatten()
+        .flatten()
+        .fold(1.0f64, |m, v| m.max(v.abs()))
+        * 1.05;
+    let mut s = String::new();
+    {
+        let root = SVGBackend::with_string(&mut s, (1000, 220 * nf as u32)).into_drawing_area();
+        root.fill(&WHITE)
+            .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
+        for (ft, area) in root.split_evenly((nf, 1)).into_iter().enumerate() {
+            let mut chart = ChartBuilder::on(&area)
+                .caption(
+                    format!("{}: ground reaction force (N, world; stance shaded)", k.feet[ft]),
+                    (FONT, 14),
+                )
+                .margin(8)
+                .x_label_area_size(25)
+                .y_label_area_size(50)
+                .build_cartesian_2d(f0..f1, -fmax..fmax)
+                .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
+            chart
+                .configure_mesh()
+                .draw()
+                .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
+            let shade = RGBColor(200, 220, 255).mix(0.6).filled();
+            chart
+                .draw_series(k.frames.iter().zip(&k.stance).filter(|(_, st)| st[ft]).map(
+                    |(f, _)| {
+                        Rectangle::new([(*f as f64 - 0.5, -fmax), (*f as f64 + 0.5, fmax)], shade)
+                    },
+                ))
+                .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
+            for (c, (name, color)) in [("Fx", RED), ("Fy", GREEN), ("Fz", BLUE)].into_iter().enumerate() {
+                chart
+                    .draw_series(LineSeries::new(
+                        k.frames.iter().zip(&k.grf).map(|(f, g)| (*f as f64, g[ft][c])),
+                        color.stroke_width(2),
+                    ))
+                    .map_err(|e| anyhow::anyhow!("plot: {e}"))?
+                    .label(name)
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], color));
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .label_font((FONT, 10))
+                .draw()
+                .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
+        }
+        root.present().map_err(|e| anyhow::anyhow!("plot: {e}"))?;
+    }
+    Ok(s)
+}
+
+/// Joint torques (N·m) over the frames, one line per motor axis.
+pub fn torques_svg(k: &crate::physics::Kinetics) -> Result<String> {
+    if k.frames.is_empty() || k.torque_names.is_empty() {
+        bail!("no torques to plot");
+    }
+    let (f0, f1) = (k.frames[0] as f64 - 0.5, *k.frames.last().expect("non-empty") as f64 + 0.5);
+    let tmax = k
+        .torques
+        .iter()
+        .flatten()
+        .fold(1.0f64, |m, v| m.max(v.abs()))
+        * 1.05;
+    let mut s = String::new();
+    {
+        let root = SVGBackend::with_string(&mut s, (1000, 600)).into_drawing_area();
+        root.fill(&WHITE)
+            .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption("joint torques (N·m)", (FONT, 16))
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(50)
+            .right_y_label_area_size(10)
+            .build_cartesian_2d(f0..f1, -tmax..tmax)
+            .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
+        chart
+            .configure_mesh()
+            .draw()
+            .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
+        for (j, name) in k.torque_names.iter().enumerate() {
+            let color = Palette99::pick(j).to_rgba();
+            chart
+                .draw_series(LineSeries::new(
+                    k.frames.iter().zip(&k.torques).map(|(f, t)| (*f as f64, t[j])),
+                    color.stroke_width(1),
+                ))
+                .map_err(|e| anyhow::anyhow!("plot: {e}"))?
+                .label(name.clone())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], color));
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font((FONT, 9))
+            .draw()
+            .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
+        root.present().map_err(|e| anyhow::anyhow!("plot: {e}"))?;
+    }
+    Ok(s)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

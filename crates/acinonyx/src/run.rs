@@ -39,6 +39,11 @@ pub struct Reconstruction {
     /// Per frame, per marker: the position's covariance `[cxx, cxy, cxz, cyy, cyz, czz]` (m²); `None`
     /// where the method placed no point or the point is not determined.
     pub uncertainty: Vec<Vec<Option<[f64; 6]>>>,
+    /// The centre of mass per frame with forward-difference velocities (methods with states, on a
+    /// skeleton with inertial parameters).
+    pub com: Option<acinonyx_dynamics::ComTrajectory>,
+    /// Torques, ground reaction forces and contacts (`--method physics`).
+    pub kinetics: Option<crate::physics::Kinetics>,
     /// Everything summary.json holds.
     pub summary: Value,
 }
@@ -68,6 +73,7 @@ pub fn reconstruct(
         .max_iterations
         .unwrap_or_else(|| acinonyx_fte::default_max_iterations(input.cameras.len(), seeded));
 
+    let mut kinetics = None;
     let (positions, states, uncertainty, mut summary) = match opts.method {
         Method::Tri => {
             let tri = acinonyx_fte::triangulate(input, opts.likelihood)?;
@@ -89,7 +95,53 @@ pub fn reconstruct(
             let (q, s) = fte(trial, opts, &options, seeded, progress)?;
             (q.0, Some(q.1), q.2, s)
         }
+        Method::Physics => {
+            // Every input is checked before the first solve.
+            let dy = crate::physics::dynamics_for_physics(trial)?;
+            let schedule = match &opts.contacts {
+                Some(p) => {
+                    let feet: Vec<String> =
+                        skeleton.feet.iter().map(|f| f.name.clone()).collect();
+                    Some(acinonyx_physics::read_contacts(p, &feet, &input.frames)?)
+                }
+                None => None,
+            };
+            let (kin, s_kin) = fte(trial, opts, &options, seeded, progress)?;
+            let run = crate::physics::physics_stage(trial, opts, dy, schedule, &kin.1, progress)?;
+            let pos: Vec<Vec<Option<[f64; 3]>>> = run
+                .q
+                .iter()
+                .map(|qf| skeleton.markers(qf).into_iter().map(Some).collect())
+                .collect();
+            let p = &run.summary;
+            let s = json!({
+                "method": "physics",
+                "total_mass_kg": p["total_mass_kg"],
+                "eom_residual_rms_bw": p["eom_residual_rms_bw"],
+                "newton_residual_rms_bw": p["newton_residual_rms_bw"],
+                "final_cost_per_term": p["final_cost_per_term"],
+                "solve_seconds": s_kin["solve_seconds"].as_f64().unwrap_or(0.0) + p["solve_seconds"].as_f64().unwrap_or(0.0),
+                "uncertainty_note": "uncertainty.csv is the kinematic stage's",
+                "physics": run.summary,
+                "kinematic_stage": s_kin,
+            });
+            kinetics = Some(run.kinetics);
+            (pos, Some(run.q), kin.2, s)
+        }
     };
+    let com = match &states {
+        Some(q) => crate::physics::com_trajectory(trial, q)?,
+        None => None,
+    };
+    if let Some(c) = &com {
+        let obj = summary.as_object_mut().expect("summary is an object");
+        if !obj.contains_key("total_mass_kg") {
+            if let Ok(dy) = acinonyx_dynamics::Dynamics::new(skeleton) {
+                obj.insert("total_mass_kg".into(), json!(dy.total_mass()));
+            }
+        }
+        let _ = c;
+    }
     let uncertainty_summary = crate::uncertainty::summary(input, &positions, &uncertainty)?;
 
     // Reprojection statistics on the observations that pass the threshold.
@@ -158,6 +210,8 @@ pub fn reconstruct(
         cameras,
         reprojection: errs,
         uncertainty,
+        com,
+        kinetics,
         summary,
     })
 }
