@@ -27,6 +27,7 @@
 pub mod batch;
 pub mod options;
 pub mod output;
+pub mod physics;
 pub mod plots;
 pub mod report;
 pub mod run;
