@@ -61,7 +61,9 @@ pub use detections::{Detections2d, MarkerTrack, Point2};
 pub use error::{IoError, Result};
 pub use h5::{decoded_limit, parse_dlc_h5, read_dlc_h5, MAX_DECODED_FACTOR};
 pub use limits::*;
-pub use scene::{find_scene, parse_scene, read_scene, Scene, SceneCamera, ROTATION_TOL};
+pub use scene::{
+    find_scene, parse_scene, read_scene, scene_from_json, Scene, SceneCamera, ROTATION_TOL,
+};
 pub use trial::{
     cut_trial, frame_range, load_trial, parse_metadata, read_metadata, DlcPreference, Trial,
     TrialMetadata, TrialOptions,

@@ -72,7 +72,7 @@ impl PixelBounds {
     }
 
     /// `None` if (x, y) is inside the bounds, else what is wrong.
-    pub(crate) fn check(&self, x: f64, y: f64) -> Option<String> {
+    pub fn check(&self, x: f64, y: f64) -> Option<String> {
         let out = |v: f64, b: f64| v.abs() > b;
         if out(x, self.x) || out(y, self.y) {
             let why = if self.from_image {

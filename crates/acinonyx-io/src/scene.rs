@@ -197,7 +197,10 @@ pub fn parse_scene(path: &Path, text: &str) -> Result<Scene> {
     scene_from_json(path, parse_json(path, text)?)
 }
 
-fn scene_from_json(path: &Path, doc: Value) -> Result<Scene> {
+/// A scene from a JSON value in the scene file's layout (`camera_resolution`, `cameras[i].{k, d, r, t}`),
+/// validated as [`parse_scene`] validates a file; errors name `path` and the field. For calibrations that
+/// come from memory (the Python package's camera dictionaries) rather than from a file.
+pub fn scene_from_json(path: &Path, doc: Value) -> Result<Scene> {
     let j = Json { path };
     let obj = doc.as_object().ok_or_else(|| {
         j.err(

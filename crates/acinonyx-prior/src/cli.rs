@@ -86,8 +86,10 @@ impl PriorTrainArgs {
     }
 }
 
-/// Trains a prior, writes it atomically to `--out` and prints the training metrics.
-pub fn run_train(args: &PriorTrainArgs) -> anyhow::Result<()> {
+/// Reads `--data` (converting the paper's coordinates when asked) and trains a prior with these
+/// arguments' options; writes and prints nothing (`--out` is not used). What `acinonyx prior train` and
+/// the Python package's `train_prior` run. Returns the prior and the seconds spent reading the data.
+pub fn train_from_args(args: &PriorTrainArgs) -> anyhow::Result<(crate::Prior, f64)> {
     let start = std::time::Instant::now();
     let mut data = Dataset::load(&args.data)?;
     let paper = match args.coordinates {
@@ -105,7 +107,12 @@ pub fn run_train(args: &PriorTrainArgs) -> anyhow::Result<()> {
         }
     }
     let load_s = start.elapsed().as_secs_f64();
-    let prior = train(&data, &args.options())?;
+    Ok((train(&data, &args.options())?, load_s))
+}
+
+/// Trains a prior, writes it atomically to `--out` and prints the training metrics.
+pub fn run_train(args: &PriorTrainArgs) -> anyhow::Result<()> {
+    let (prior, load_s) = train_from_args(args)?;
     prior
         .write(&args.out)
         .with_context(|| format!("writing the prior to {}", args.out.display()))?;

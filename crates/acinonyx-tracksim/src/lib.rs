@@ -303,16 +303,20 @@ fn create_dir(dir: &Path) -> Result<()> {
         .with_context(|| format!("creating output directory {}", dir.display()))
 }
 
+/// What `summary.json` holds: the summary's fields at the top level, the full config under "config".
+pub fn summary_json(cfg: &SimConfig, s: &Summary) -> Result<serde_json::Value> {
+    let mut obj = serde_json::to_value(s)?;
+    if let Some(o) = obj.as_object_mut() {
+        o.insert("config".into(), serde_json::to_value(cfg)?);
+    }
+    Ok(obj)
+}
+
 /// Write `summary.json`, `trace.csv`, `frames.csv`, `histogram.png`, `traces.png` (and logs) into `dir`.
 pub fn write_outputs(dir: &Path, cfg: &SimConfig, out: &SimOutput, s: &Summary) -> Result<()> {
     create_dir(dir)?;
     let p = dir.join("summary.json");
-    let json = serde_json::json!({ "summary": s, "config": cfg });
-    // Flatten: summary fields at the top level, the full config under "config".
-    let mut obj = serde_json::to_value(s)?;
-    if let (Some(o), Some(c)) = (obj.as_object_mut(), json.get("config")) {
-        o.insert("config".into(), c.clone());
-    }
+    let obj = summary_json(cfg, s)?;
     std::fs::write(&p, serde_json::to_string_pretty(&obj)?)
         .with_context(|| format!("writing {}", p.display()))?;
     let write_csv =
@@ -359,8 +363,10 @@ pub fn write_outputs(dir: &Path, cfg: &SimConfig, out: &SimOutput, s: &Summary) 
     Ok(())
 }
 
-/// The configuration, simulation and summary of one `track-sim` run.
-fn simulate_args(args: &TrackSimArgs) -> Result<(SimConfig, SimOutput, Summary)> {
+/// The configuration, simulation and summary of one `track-sim` run (nothing written: `--out` and
+/// `--write-logs` are used by [`run`] only). What `acinonyx track-sim` and the Python package's
+/// `track_sim` run.
+pub fn simulate_args(args: &TrackSimArgs) -> Result<(SimConfig, SimOutput, Summary)> {
     let mut cfg = build_config(
         &args.scenario,
         args.controller.into(),

@@ -21,7 +21,10 @@
 //! * [`Reconstruction::write`] renders every output file in memory, writes them into a temporary sibling
 //!   of the output folder and moves them into place, so a failure leaves nothing behind and a reused
 //!   folder holds exactly the files of the last run ([`output`]).
+//! * [`trial_from_arrays`] assembles a trial from 2-D points and cameras held in memory (what the Python
+//!   package's `reconstruct_arrays` calls), validated as the folder's files are.
 
+pub mod arrays;
 pub mod options;
 pub mod output;
 pub mod plots;
@@ -32,7 +35,8 @@ pub mod uncertainty;
 
 pub use options::{Method, ReconstructOptions};
 pub use run::{reconstruct, Progress, Reconstruction};
-pub use trial::{load_skeleton, load_trial, LoadedTrial};
+pub use arrays::{trial_from_arrays, ArrayCamera, ArrayPose, ArrayTrial, DistortionModel};
+pub use trial::{load_skeleton, load_trial, prepare_trial, LoadedTrial};
 
 /// Errors carry their context chain (file, line or field, what was expected); `{:#}` prints it whole.
 pub type Error = anyhow::Error;

@@ -44,6 +44,18 @@ pub fn load_trial(dir: &Path, opts: &ReconstructOptions) -> Result<LoadedTrial> 
         ..Default::default()
     };
     let trial = acinonyx_io::load_trial(dir, &io_opts)?;
+    prepare_trial(trial, opts, t0)
+}
+
+/// The part of [`load_trial`] after reading: cut to the requested frames, pick the skeleton and the frame
+/// rate, assemble the estimation input. A trial assembled in memory ([`crate::arrays`]) takes the same path,
+/// so it reconstructs exactly as the same data read from a folder. `t0` is when loading started.
+pub fn prepare_trial(
+    trial: acinonyx_io::Trial,
+    opts: &ReconstructOptions,
+    t0: std::time::Instant,
+) -> Result<LoadedTrial> {
+    opts.validate()?;
     // Clamped to the data, narrowed to the frames present, and no long gap: the consecutive frames the motion
     // model needs are bounded by the frames in the files, not by the numbers in them.
     let (start, end) = trial.reconstruction_frames(opts.start, opts.end)?;
