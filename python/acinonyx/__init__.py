@@ -1,0 +1,367 @@
+"""acinonyx: markerless 3-D motion capture of animals, NumPy in and out.
+
+The whole engine of the ``acinonyx`` command as a Python module: reconstruct a trial folder or 2-D
+points held in arrays, train data-driven priors, evaluate against a reference, simulate the rotating
+camera rig. Results are the command line's, bit for bit; solves run with the GIL released, so other
+Python threads keep running; nothing is printed (pass ``progress=`` to follow a solve).
+
+>>> import acinonyx
+>>> rec = acinonyx.reconstruct("lily", start=80, end=179)       # doctest: +SKIP
+>>> rec.positions.shape                                         # doctest: +SKIP
+(100, 20, 3)
+>>> rec.write("out/lily")                                       # doctest: +SKIP
+
+Every error (a bad file, a bad argument, a solve that could not run) raises :class:`AcinonyxError`, a
+``ValueError`` whose message is the one the command line prints.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+
+import numpy as np
+
+from . import _native
+from ._native import AcinonyxError, Prior, Reconstruction
+
+__version__: str = _native.__version__
+
+__all__ = [
+    "AcinonyxError",
+    "Prior",
+    "Reconstruction",
+    "evaluate",
+    "reconstruct",
+    "reconstruct_arrays",
+    "skeleton",
+    "track_sim",
+    "train_prior",
+]
+
+PathLike = Union[str, "os.PathLike[str]"]
+Progress = Callable[[int, int, float], Any]
+
+
+def _prior_path(prior: Union[PathLike, Prior, None]) -> Optional[PathLike]:
+    if isinstance(prior, Prior):
+        if prior.path is None:
+            raise AcinonyxError(
+                "prior: this Prior has not been saved; call prior.save(path) first "
+                "(the reconstruction records the prior file it used)"
+            )
+        return prior.path
+    return prior
+
+
+def reconstruct(
+    trial_dir: PathLike,
+    *,
+    start: Optional[int] = None,
+    end: Optional[int] = None,
+    cameras: Optional[Union[Sequence[str], str]] = None,
+    method: str = "fte",
+    prior: Union[PathLike, Prior, None] = None,
+    skeleton: Optional[str] = None,
+    animal: Optional[str] = None,
+    fps: Optional[float] = None,
+    likelihood: float = 0.5,
+    max_iterations: Optional[int] = None,
+    outlier_px: Optional[float] = None,
+    side_slip: Optional[float] = None,
+    no_pose_prior: bool = False,
+    no_motion_prior: bool = False,
+    init_states: Optional[PathLike] = None,
+    progress: Optional[Progress] = None,
+) -> Reconstruction:
+    """Reconstruct a trial folder, as ``acinonyx reconstruct TRIAL`` does.
+
+    The trial folder holds metadata.json (optional), extrinsic_calib/ (here or in a parent folder) and
+    dlc/ (DeepLabCut .h5 or .csv per camera) or points2d/ (``frame,marker,x,y[,likelihood]`` per camera).
+    Call :meth:`Reconstruction.write` for the command line's output files.
+
+    Args:
+        trial_dir: the trial folder.
+        start, end: first and last video frame (inclusive); default the frames with data.
+        cameras: camera names to use (one = monocular), a list or ``"cam1,cam3"``; default all.
+        method: ``"fte"`` (full trajectory estimation) or ``"tri"`` (AcinoSet's pairwise triangulation).
+        prior: a prior file (``acinonyx prior train``, :func:`train_prior`) or a saved :class:`Prior`.
+        skeleton: ``"acinoset"``, ``"cheetah-24"`` or a .toml/.json skeleton file; default
+            metadata.json's, else acinoset.
+        animal: animal whose link parameters cheetah-24 uses; default metadata.json's.
+        fps: frame rate (Hz) when metadata.json has none.
+        likelihood: points at or below this DeepLabCut likelihood are ignored.
+        max_iterations: the solve's iteration budget (default 100 with several cameras, 25 with one, 20
+            with one and the pose prior).
+        outlier_px: for points without likelihood: after a first solve, drop those reprojecting farther
+            (px) and solve again.
+        side_slip: with one camera, σ (m/s) of the no-side-slip term; 0 = off; default 1.
+        no_pose_prior, no_motion_prior: with a prior, leave that term out.
+        init_states: warm start from a states.csv instead of the data-driven initialisation.
+        progress: called as ``progress(iteration, max_iterations, cost)`` after every solver iteration
+            (with the GIL held); an exception it raises is raised when the solve returns.
+
+    Raises:
+        AcinonyxError: bad files or arguments, or a solve that could not run.
+    """
+    options = dict(
+        start=start,
+        end=end,
+        cameras=cameras,
+        method=method,
+        prior=_prior_path(prior),
+        skeleton=skeleton,
+        animal=animal,
+        fps=fps,
+        likelihood=likelihood,
+        max_iterations=max_iterations,
+        outlier_px=outlier_px,
+        side_slip=side_slip,
+        no_pose_prior=no_pose_prior,
+        no_motion_prior=no_motion_prior,
+        init_states=init_states,
+    )
+    return _native.reconstruct(os.fspath(trial_dir), options, progress)
+
+
+def _matrix(value: Any, shape: Tuple[int, ...], what: str) -> np.ndarray:
+    try:
+        a = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise AcinonyxError(f"{what}: expected numbers of shape {shape} ({e})") from None
+    if a.shape != shape:
+        raise AcinonyxError(f"{what}: expected shape {shape}, got {a.shape}")
+    return a
+
+
+def _camera(i: int, cam: Mapping[str, Any], n_frames: int) -> tuple:
+    if not isinstance(cam, Mapping):
+        raise AcinonyxError(f"cameras[{i}]: expected a dict with K, R, t (and distortion), got {type(cam).__name__}")
+    known = {"name", "K", "distortion", "d", "model", "R", "t"}
+    unknown = set(cam) - known
+    if unknown:
+        raise AcinonyxError(f"cameras[{i}]: unknown keys {sorted(unknown)} (expected {sorted(known)})")
+    for key in ("K", "R", "t"):
+        if key not in cam:
+            raise AcinonyxError(f"cameras[{i}]: missing {key}")
+    k = _matrix(cam["K"], (3, 3), f"cameras[{i}].K")
+    d = cam.get("distortion", cam.get("d", ()))
+    try:
+        d = np.asarray(d, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError) as e:
+        raise AcinonyxError(f"cameras[{i}].distortion: expected coefficients ({e})") from None
+    try:
+        r = np.asarray(cam["R"], dtype=np.float64)
+        t = np.asarray(cam["t"], dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise AcinonyxError(f"cameras[{i}]: R and t must be numbers ({e})") from None
+    per_frame = r.ndim == 3
+    if per_frame:
+        r = _matrix(r, (n_frames, 3, 3), f"cameras[{i}].R (per frame)")
+        t = _matrix(t, (n_frames, 3), f"cameras[{i}].t (per frame)")
+    else:
+        r = _matrix(r, (3, 3), f"cameras[{i}].R")
+        t = _matrix(t.reshape(-1) if t.size == 3 else t, (3,), f"cameras[{i}].t")
+    name = cam.get("name")
+    return (
+        None if name is None else str(name),
+        k.reshape(-1).tolist(),
+        d.tolist(),
+        str(cam.get("model", "auto")),
+        r.reshape(-1).tolist(),
+        t.reshape(-1).tolist(),
+        per_frame,
+    )
+
+
+def reconstruct_arrays(
+    points: Any,
+    cameras: Sequence[Mapping[str, Any]],
+    *,
+    fps: float,
+    image_size: Tuple[int, int],
+    skeleton: str = "cheetah-24",
+    animal: Optional[str] = None,
+    markers: Optional[Sequence[str]] = None,
+    likelihood: Any = None,
+    likelihood_threshold: float = 0.5,
+    first_frame: int = 0,
+    ground_plane_height: Optional[float] = None,
+    start: Optional[int] = None,
+    end: Optional[int] = None,
+    method: str = "fte",
+    prior: Union[PathLike, Prior, None] = None,
+    max_iterations: Optional[int] = None,
+    outlier_px: Optional[float] = None,
+    side_slip: Optional[float] = None,
+    no_pose_prior: bool = False,
+    no_motion_prior: bool = False,
+    init_states: Optional[PathLike] = None,
+    progress: Optional[Progress] = None,
+) -> Reconstruction:
+    """Reconstruct 2-D points held in arrays: the same solve as :func:`reconstruct` on a folder holding
+    the same numbers.
+
+    Args:
+        points: float array, cameras × frames × markers × 2 (x, y in pixels of the raw, distorted
+            image; NaN = missing).
+        cameras: one dict per camera (the points' first axis): ``K`` (3 × 3), ``distortion``
+            (coefficients; fisheye k1..k4 or rad-tan k1, k2, p1, p2[, k3]; none = pinhole), ``model``
+            (``"auto"``: 4 coefficients fisheye, 5 rad-tan; or ``"fisheye"``, ``"radtan"``, ``"none"``),
+            ``R`` (3 × 3) and ``t`` (3) mapping world to camera (``X_cam = R·X_world + t``), or per frame
+            ``R`` frames × 3 × 3 and ``t`` frames × 3 for a moving camera; optional ``name``.
+        fps: frame rate (Hz).
+        image_size: (width, height) in pixels of every camera.
+        skeleton, animal: as for :func:`reconstruct` (default cheetah-24).
+        markers: names of the points' third axis; default the skeleton's markers in order.
+        likelihood: optional array cameras × frames × markers (DeepLabCut likelihoods; NaN = unknown).
+        likelihood_threshold: points whose likelihood is at or below it are ignored.
+        first_frame: video frame number of the points' first frame.
+        ground_plane_height: height of the ground plane (m); default 0.
+        start, end, method, prior, max_iterations, outlier_px, side_slip, no_pose_prior,
+        no_motion_prior, init_states, progress: as for :func:`reconstruct`.
+
+    Raises:
+        AcinonyxError: arrays of the wrong shape, non-finite calibrations, points far outside the
+            image, an unknown skeleton, or a solve that could not run.
+    """
+    try:
+        pts = np.asarray(points, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise AcinonyxError(f"points: expected a float array cameras × frames × markers × 2 ({e})") from None
+    if isinstance(cameras, Mapping) or not isinstance(cameras, Sequence):
+        raise AcinonyxError("cameras: expected a list of dicts, one per camera")
+    n_frames = pts.shape[1] if pts.ndim == 4 else 0
+    cams = [_camera(i, c, n_frames) for i, c in enumerate(cameras)]
+    lik = None
+    if likelihood is not None:
+        try:
+            lik = np.asarray(likelihood, dtype=np.float64)
+        except (TypeError, ValueError) as e:
+            raise AcinonyxError(f"likelihood: expected a float array cameras × frames × markers ({e})") from None
+    try:
+        size = (int(image_size[0]), int(image_size[1]))
+        if len(image_size) != 2 or min(size) <= 0:
+            raise ValueError
+    except (TypeError, ValueError, IndexError, OverflowError):
+        raise AcinonyxError(f"image_size: expected (width, height) in pixels, got {image_size!r}") from None
+    options = dict(
+        start=start,
+        end=end,
+        method=method,
+        prior=_prior_path(prior),
+        skeleton=skeleton,
+        animal=animal,
+        likelihood=likelihood_threshold,
+        max_iterations=max_iterations,
+        outlier_px=outlier_px,
+        side_slip=side_slip,
+        no_pose_prior=no_pose_prior,
+        no_motion_prior=no_motion_prior,
+        init_states=init_states,
+    )
+    return _native.reconstruct_arrays(
+        pts,
+        cams,
+        None if markers is None else [str(m) for m in markers],
+        float(fps),
+        lik,
+        size,
+        int(first_frame),
+        ground_plane_height,
+        options,
+        progress,
+    )
+
+
+def train_prior(
+    data: PathLike,
+    *,
+    components: int = 5,
+    window: int = 4,
+    select: bool = False,
+    method: str = "lasso",
+    alpha: float = 1e-2,
+    motion_frame: str = "absolute",
+    seed: int = 42,
+    restarts: int = 4,
+    coordinates: str = "auto",
+) -> Prior:
+    """Train a prior (GMM pose prior and linear motion prior), as ``acinonyx prior train`` does.
+
+    Args:
+        data: a pose-dataset CSV (``segment,frame,<28 coordinates>…``) or a folder whose states.csv
+            files are one segment each.
+        components: GMM components K (ignored with ``select``).
+        window: motion window, past frames (ignored with ``select``).
+        select: choose K and the window (1..=8 each) by 5-fold cross-validation over segments.
+        method: motion regression, ``"lasso"`` or ``"ols"``.
+        alpha: Lasso penalty.
+        motion_frame: ``"absolute"`` (the paper's world coordinates) or ``"heading"``.
+        seed: k-means++ seed.
+        restarts: EM restarts (best log-likelihood kept).
+        coordinates: ``"auto"``, ``"paper"`` (the paper's reduced coordinates, converted) or
+            ``"skeleton"`` (cheetah-24's own).
+
+    Returns:
+        The :class:`Prior`; ``prior.save(path)`` writes the file ``reconstruct(prior=...)`` reads.
+    """
+    options = dict(
+        components=components,
+        window=window,
+        select=select,
+        method=method,
+        alpha=alpha,
+        motion_frame=motion_frame,
+        seed=seed,
+        restarts=restarts,
+        coordinates=coordinates,
+    )
+    return _native.train_prior(os.fspath(data), options)
+
+
+def evaluate(
+    reference: PathLike,
+    estimate: PathLike,
+    *,
+    animal: Optional[str] = None,
+    fps: Optional[float] = None,
+    skeleton: Optional[str] = None,
+) -> Dict[str, Any]:
+    """Compare an estimate with a reference trajectory (MPE, MPJPE, CVE, … as the monocular paper codes
+    them): the dict ``acinonyx evaluate --json`` prints.
+
+    Args:
+        reference: a paper-style JSON (e.g. ``reference/gt_multiview.json``), a reconstruction output
+            folder or a positions CSV.
+        estimate: a reconstruction output folder (see :meth:`Reconstruction.write`), a paper-style JSON
+            or a positions CSV.
+        animal: animal whose link parameters define the centre of mass.
+        fps: frame rate (Hz) for the COM velocity, overriding the files.
+        skeleton: skeleton of the estimate's states.csv.
+    """
+    options = dict(animal=animal, fps=fps, skeleton=skeleton)
+    return _native.evaluate(os.fspath(reference), os.fspath(estimate), options)
+
+
+def track_sim(**options: Any) -> Dict[str, Any]:
+    """Simulate the rotating-camera rig in closed loop, as ``acinonyx track-sim`` does, and return
+    summary.json's contents.
+
+    Keyword arguments are the command's options with underscores (``scenario="cheetah-25ms-10m"``,
+    ``controller="best"``, ``latency_ms=100``, ``miss_rate=0.3``, ``seed=1``, ``oracle="entry"``,
+    ``plant_gain=19.5``, …; ``True`` for a flag). With ``out=DIR`` the command's files are written there
+    too (and with ``write_logs=True`` the rig-format logs).
+    """
+    return _native.track_sim(options)
+
+
+def skeleton(name: str, animal: Optional[str] = None) -> Dict[str, Any]:
+    """A skeleton (``"acinoset"``, ``"cheetah-24"`` or a .toml/.json file) as a dict in the documented
+    skeleton file format's layout (what ``acinonyx skeleton NAME`` prints as TOML).
+
+    Args:
+        name: built-in name or skeleton file.
+        animal: animal whose link parameters cheetah-24 uses.
+    """
+    return _native.skeleton(os.fspath(name), animal)

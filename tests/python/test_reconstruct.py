@@ -1,0 +1,132 @@
+"""reconstruct and reconstruct_arrays give the command line's results bit for bit."""
+
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+
+import acinonyx
+from conftest import assert_same_outputs, without_timings
+from helpers import read_dlc_csv, read_points2d, scene_cameras
+
+
+def positions_from_csv(path, frames, markers):
+    """positions.csv → frames × markers × 3 (NaN for empty fields), parsed as Python parses floats."""
+    out = np.full((len(frames), len(markers), 3), np.nan)
+    fi = {f: i for i, f in enumerate(frames)}
+    mi = {m: i for i, m in enumerate(markers)}
+    with open(path, newline="") as fh:
+        for row in csv.DictReader(fh):
+            if row["x"] != "":
+                out[fi[int(row["frame"])], mi[row["marker"]]] = [float(row[k]) for k in "xyz"]
+    return out
+
+
+def same_array(a, b):
+    """Equal bit for bit, NaN where the other is NaN."""
+    a, b = np.asarray(a), np.asarray(b)
+    return a.shape == b.shape and a.dtype == b.dtype and a.tobytes() == b.tobytes()
+
+
+@pytest.mark.parametrize("method", ["fte", "tri"])
+def test_demo_equals_cli(demo, tmp_path, method):
+    rec = acinonyx.reconstruct(str(demo / "trial"), method=method)
+    rec.write(tmp_path / method)
+    assert_same_outputs(demo / method, tmp_path / method)
+    assert rec.positions.shape == (len(rec.frames), len(rec.markers), 3)
+    np.testing.assert_array_equal(
+        rec.positions, positions_from_csv(demo / method / "positions.csv", list(rec.frames), rec.markers)
+    )
+    summary = json.loads((demo / method / "summary.json").read_text())
+    assert without_timings(rec.summary) == without_timings(summary)
+    if method == "fte":
+        assert rec.states.shape == (len(rec.frames), len(rec.coordinates))
+        assert np.isfinite(rec.states).all()
+        assert rec.uncertainty.shape == (len(rec.frames), len(rec.markers), 6)
+    else:
+        assert rec.states is None
+    assert rec.torques is None and rec.grf is None
+    rp = rec.reprojection
+    assert len(rp["camera"]) == len(rp["marker"]) == len(rp["px"]) == summary["reprojection_px"]["n"]
+    assert float(np.median(rp["px"])) == pytest.approx(summary["reprojection_px"]["median"])
+
+
+def test_demo_arrays_equal_folder(demo):
+    trial = demo / "trial"
+    meta = json.loads((trial / "metadata.json").read_text())
+    cams, size = scene_cameras(trial)
+    points, lik, markers, first = read_points2d(trial, meta["cameras"])
+    for c, name in zip(cams, meta["cameras"]):
+        c["name"] = name
+    folder = acinonyx.reconstruct(str(trial))
+    arrays = acinonyx.reconstruct_arrays(
+        points, cams, fps=meta["fps"], image_size=size, skeleton="acinoset", markers=markers,
+        likelihood=lik, first_frame=first,
+    )
+    assert list(arrays.frames) == list(folder.frames)
+    assert arrays.markers == folder.markers and arrays.cameras == folder.cameras
+    assert same_array(arrays.positions, folder.positions)
+    assert same_array(arrays.states, folder.states)
+    assert same_array(arrays.uncertainty, folder.uncertainty)
+    a, f = without_timings(arrays.summary), without_timings(folder.summary)
+    assert a.pop("trial") == "<arrays>"
+    f.pop("trial")
+    assert a == f
+
+
+def test_progress_callback_and_nothing_printed(demo, capfd):
+    seen = []
+    rec = acinonyx.reconstruct(demo / "trial", progress=lambda i, n, cost: seen.append((i, n, cost)))
+    out, err = capfd.readouterr()
+    assert out == "" and err == ""
+    assert len(seen) == rec.summary["iterations"]
+    assert [s[0] for s in seen] == list(range(1, len(seen) + 1))
+    assert all(s[1] == rec.summary["max_iterations"] for s in seen)
+    assert seen[-1][2] == pytest.approx(rec.summary["final_cost"])
+
+
+def test_progress_exception_is_raised(demo):
+    def stop(i, n, cost):
+        raise KeyError("stop here")
+
+    with pytest.raises(KeyError, match="stop here"):
+        acinonyx.reconstruct(demo / "trial", progress=stop)
+
+
+def test_to_pandas(demo):
+    pd = pytest.importorskip("pandas")
+    rec = acinonyx.reconstruct(demo / "trial", method="tri")
+    df = rec.to_pandas()
+    assert isinstance(df, pd.DataFrame)
+    assert list(df.columns) == ["frame", "marker", "x", "y", "z"]
+    assert len(df) == len(rec.frames) * len(rec.markers)
+    np.testing.assert_array_equal(df[["x", "y", "z"]].to_numpy(), rec.positions.reshape(-1, 3))
+
+
+def test_lily_equals_cli(data_dir, run_cli, tmp_path):
+    lily = data_dir / "lily"
+    run_cli("reconstruct", lily, "--start", 80, "--end", 179, "--out", tmp_path / "cli")
+    rec = acinonyx.reconstruct(lily, start=80, end=179)
+    rec.write(tmp_path / "py")
+    assert_same_outputs(tmp_path / "cli", tmp_path / "py")
+    assert rec.positions.shape == (100, 20, 3)
+    assert list(rec.frames) == list(range(80, 180))
+
+
+def test_lily_arrays_equal_folder(data_dir):
+    lily = data_dir / "lily"
+    meta = json.loads((lily / "metadata.json").read_text())
+    cams, size = scene_cameras(lily)
+    points, lik, markers, first = read_dlc_csv(lily, meta["cameras"])
+    for c, name in zip(cams, meta["cameras"]):
+        c["name"] = name
+    folder = acinonyx.reconstruct(lily, start=80, end=179)
+    arrays = acinonyx.reconstruct_arrays(
+        points, cams, fps=meta["fps"], image_size=size, skeleton="acinoset", markers=markers,
+        likelihood=lik, first_frame=first, start=80, end=179,
+    )
+    assert same_array(arrays.positions, folder.positions)
+    assert same_array(arrays.states, folder.states)
+    assert not math.isnan(arrays.summary["reprojection_px"]["median"])
