@@ -201,7 +201,7 @@ pub fn reconstruct_arrays(
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Reconstruction> {
     let opts = options_from_dict(options)?;
-    let shape = points.shape().to_vec();
+    let shape = points.as_array().shape().to_vec();
     if shape.len() != 4 || shape[3] != 2 {
         return Err(bad(format!(
             "points: expected an array cameras × frames × markers × 2, got shape {shape:?}"
@@ -234,11 +234,11 @@ pub fn reconstruct_arrays(
     }
     let likelihood = match likelihood {
         Some(l) => {
-            if l.shape() != &shape[..3] {
+            if l.as_array().shape() != &shape[..3] {
                 return Err(bad(format!(
                     "likelihood: expected shape cameras × frames × markers {:?}, got {:?}",
                     &shape[..3],
-                    l.shape()
+                    l.as_array().shape()
                 )));
             }
             Some(l.as_array().iter().copied().collect())
