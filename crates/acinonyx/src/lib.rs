@@ -25,6 +25,10 @@
 //!   in parallel, resumable and sharded for a cluster, and writes `batch.csv` and `index.html` ([`batch`]).
 
 pub mod batch;
+//! * [`trial_from_arrays`] assembles a trial from 2-D points and cameras held in memory (what the Python
+//!   package's `reconstruct_arrays` calls), validated as the folder's files are.
+
+pub mod arrays;
 pub mod options;
 pub mod output;
 pub mod physics;
@@ -39,7 +43,8 @@ pub use batch::{run_batch, BatchEvent, BatchOptions, BatchSummary, Shard, Status
 pub use acinonyx_io::CalibrationUnits;
 pub use options::{Method, ReconstructOptions};
 pub use run::{reconstruct, Progress, Reconstruction};
-pub use trial::{load_skeleton, load_trial, LoadedTrial};
+pub use arrays::{trial_from_arrays, ArrayCamera, ArrayPose, ArrayTrial, DistortionModel};
+pub use trial::{load_skeleton, load_trial, prepare_trial, LoadedTrial};
 
 /// Errors carry their context chain (file, line or field, what was expected); `{:#}` prints it whole.
 pub type Error = anyhow::Error;
