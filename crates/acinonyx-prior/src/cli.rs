@@ -51,6 +51,40 @@ pub struct PriorTrainArgs {
     /// reconstructions). `auto`: `paper` for a pose-dataset CSV, `skeleton` for a folder.
     #[arg(long, value_enum, default_value_t = Coordinates::Auto)]
     pub coordinates: Coordinates,
+    /// Leave out the segment with this name (the `segment` value of a pose-dataset CSV, or a
+    /// `states.csv`'s folder relative to `--data`; the pieces a frame gap split it into go with it).
+    /// Repeat for several. For leave-one-segment-out studies.
+    #[arg(long, value_name = "NAME")]
+    pub exclude_segment: Vec<String>,
+}
+
+/// `data` without the segments named in `exclude` (a segment and the pieces `NAME#2`, `NAME#3`, … a
+/// frame gap split it into). A name that matches no segment is an error naming the data and listing
+/// the segments.
+pub fn exclude_segments(
+    mut data: Dataset,
+    exclude: &[String],
+) -> anyhow::Result<Dataset> {
+    let base = |name: &str| name.split('#').next().unwrap_or(name).to_string();
+    for e in exclude {
+        if !data.segments.iter().any(|s| base(&s.name) == *e) {
+            let mut names: Vec<String> = data.segments.iter().map(|s| base(&s.name)).collect();
+            names.dedup();
+            anyhow::bail!(
+                "--exclude-segment {e}: {} has no segment named `{e}` (its segments: {})",
+                data.source,
+                names.join(", ")
+            );
+        }
+    }
+    data.segments.retain(|s| !exclude.contains(&base(&s.name)));
+    if data.segments.is_empty() {
+        anyhow::bail!(
+            "--exclude-segment leaves no segment of {} to train on",
+            data.source
+        );
+    }
+    Ok(data)
 }
 
 /// The coordinates of the training data (see [`PriorTrainArgs::coordinates`]).
@@ -86,10 +120,12 @@ impl PriorTrainArgs {
     }
 }
 
-/// Trains a prior, writes it atomically to `--out` and prints the training metrics.
-pub fn run_train(args: &PriorTrainArgs) -> anyhow::Result<()> {
+/// Reads `--data` (without the `--exclude-segment` segments), converts the paper's coordinates where
+/// `--coordinates` says so and trains a prior with these arguments' options (`--out` is not used).
+/// Returns the prior and the seconds spent reading.
+pub fn train_prior(args: &PriorTrainArgs) -> anyhow::Result<(crate::Prior, f64)> {
     let start = std::time::Instant::now();
-    let mut data = Dataset::load(&args.data)?;
+    let mut data = exclude_segments(Dataset::load(&args.data)?, &args.exclude_segment)?;
     let paper = match args.coordinates {
         Coordinates::Auto => !args.data.is_dir(),
         Coordinates::Paper => true,
@@ -105,7 +141,12 @@ pub fn run_train(args: &PriorTrainArgs) -> anyhow::Result<()> {
         }
     }
     let load_s = start.elapsed().as_secs_f64();
-    let prior = train(&data, &args.options())?;
+    Ok((train(&data, &args.options())?, load_s))
+}
+
+/// Trains a prior, writes it atomically to `--out` and prints the training metrics.
+pub fn run_train(args: &PriorTrainArgs) -> anyhow::Result<()> {
+    let (prior, load_s) = train_prior(args)?;
     prior
         .write(&args.out)
         .with_context(|| format!("writing the prior to {}", args.out.display()))?;
@@ -234,6 +275,21 @@ mod tests {
             "{}",
             p.metrics.lr_train_rmse
         );
+    }
+
+    #[test]
+    fn exclude_segment_drops_it_and_names_unknown_ones() {
+        let data = crate::file::tests::synthetic();
+        let names: Vec<String> = data.segments.iter().map(|s| s.name.clone()).collect();
+        let kept = exclude_segments(data.clone(), &[names[1].clone()]).unwrap();
+        assert_eq!(kept.segments.len(), data.segments.len() - 1);
+        assert!(kept.segments.iter().all(|s| s.name != names[1]));
+        let e = exclude_segments(data.clone(), &["nope".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("no segment named `nope`") && e.contains(&names[0]), "{e}");
+        let e = exclude_segments(data, &names).unwrap_err().to_string();
+        assert!(e.contains("leaves no segment"), "{e}");
     }
 
     #[test]

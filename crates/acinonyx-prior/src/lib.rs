@@ -42,7 +42,7 @@ pub mod motion;
 pub mod select;
 pub mod train;
 
-pub use cli::{run_train, PriorTrainArgs};
+pub use cli::{run_train, train_prior, PriorTrainArgs};
 pub use data::{DataError, Dataset, Segment};
 pub use file::{Prior, PriorFileError, TrainingInfo, TrainingMetrics};
 pub use gmm::{fit_gmm, fit_gmm_from, GaussianMixture, GmmError, GmmFit, GmmOptions, PosePrior};
