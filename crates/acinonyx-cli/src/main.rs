@@ -34,6 +34,8 @@ enum Command {
     TrackSim(acinonyx_tracksim::TrackSimArgs),
     /// Run the tracker results table over scenarios × controllers × latency × miss rate.
     TrackSweep(acinonyx_tracksim::TrackSweepArgs),
+    /// Synthetic trials with known truth, the noise model fitted to real detections, the generalisation benchmark.
+    Synth(acinonyx_synth::SynthCommand),
     /// Train data-driven priors (GMM pose prior, linear motion prior).
     Prior {
         #[command(subcommand)]
@@ -140,6 +142,7 @@ fn main() {
         }
         Command::TrackSim(a) => acinonyx_tracksim::run(&a),
         Command::TrackSweep(a) => acinonyx_tracksim::run_sweep(&a),
+        Command::Synth(a) => acinonyx_synth::run(&a),
         Command::Prior {
             command: PriorCommand::Train(a),
         } => acinonyx_prior::run_train(&a),

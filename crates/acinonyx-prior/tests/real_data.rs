@@ -313,3 +313,21 @@ fn ols_w4_matches_reference() {
     assert!(db < 3e-9, "intercepts: {db}");
     assert!(ds < 1.5e-7, "σ: {ds}");
 }
+
+#[test]
+#[ignore = "real data: needs ../shared/data"]
+fn exclude_segment_removes_exactly_that_segment() {
+    let full = dataset();
+    assert_eq!(full.segments.len(), 15, "15 segments, delimited by the `segment` column");
+    for k in ["0", "9", "14"] {
+        let kept = acinonyx_prior::cli::exclude_segments(full.clone(), &[k.to_string()]).unwrap();
+        let removed: Vec<_> = full.segments.iter().filter(|s| s.name == k).collect();
+        assert_eq!(removed.len(), 1);
+        assert_eq!(kept.segments.len(), 14);
+        assert!(kept.segments.iter().all(|s| s.name != k));
+        assert_eq!(kept.n_frames(), full.n_frames() - removed[0].frames.len());
+        // Every other segment is untouched.
+        let others: Vec<_> = full.segments.iter().filter(|s| s.name != k).cloned().collect();
+        assert_eq!(kept.segments, others);
+    }
+}
