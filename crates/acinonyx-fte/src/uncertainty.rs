@@ -7,7 +7,8 @@
 //!
 //! * measurement: residuals weighted by `1/σ_marker`, which is the detector's noise only up to a common
 //!   factor `s`, estimated from the residuals themselves (1.4826 × the median absolute whitened
-//!   residual, robust to the outliers the loss rejects); the loss is quadratic near zero with curvature
+//!   residual, robust to the outliers the loss rejects), times the degrees-of-freedom correction
+//!   `√(n/(n − p))` for the unknowns fitted to those residuals; the loss is quadratic near zero with curvature
 //!   weight `w₀` (AcinoSet's: ρ ≈ r²/2, `w₀` ≈ ½), so the term enters scaled by `1/(w₀ s²)`;
 //! * the motion model, the motion prior and the side-slip term are sums of squared whitened residuals
 //!   (twice their negative log-likelihood): as they are;
@@ -23,7 +24,8 @@ use acinonyx_solver::{CovarianceOptions, LossFunction};
 pub struct MarkerUncertainty {
     /// Per frame, per marker: `[cxx, cxy, cxz, cyy, cyz, czz]` (m²).
     pub covariance: Vec<Vec<[f64; 6]>>,
-    /// The measurement noise factor `s` (whitened residuals' robust standard deviation).
+    /// The measurement noise factor `s` (whitened residuals' robust standard deviation, corrected for
+    /// the unknowns fitted to them).
     pub measurement_scale: f64,
 }
 
@@ -101,6 +103,45 @@ pub fn measurement_scale(input: &Input, q: &[Vec<f64>], threshold: f64) -> Resul
     Ok((1.4826 * m).max(1e-6))
 }
 
+/// The correction of the residuals' variance for the unknowns fitted to them: residuals at the
+/// solution are smaller than the noise by `E[r²] = σ²(1 − p/n)` (p unknowns, n residuals), so the
+/// noise variance is the residuals' times `n / (n − p)`. `n` counts the inlying residuals (within 3
+/// robust σ: the outliers the loss rejects carry no information), `p` every coordinate of every frame
+/// (the motion model and priors tie them together, so this is an upper bound on the effective number;
+/// measured on synthetic trials it calibrates the 95 % ellipsoids, BENCHMARKS.md). With one camera,
+/// 2 residuals per marker for 20–24 markers against 25–28 coordinates per frame, the factor is ≈ 2.5–3;
+/// with three cameras ≈ 1.3. Capped at 10 where the residuals barely outnumber the unknowns.
+fn residual_dof_factor(input: &Input, q: &[Vec<f64>], threshold: f64, s: f64) -> f64 {
+    let sk = &input.skeleton;
+    let mut n = 0usize;
+    for (f, qf) in q.iter().enumerate() {
+        let pos = sk.markers(qf);
+        let Ok(ext) = input.extrinsics(f) else {
+            continue;
+        };
+        for (c, cam) in input.cameras.iter().enumerate() {
+            for (l, pt) in input.points[c][f].iter().enumerate() {
+                let Some(uv) = Input::usable(pt, threshold) else {
+                    continue;
+                };
+                if let Some(p) = cam.project(&ext[c], pos[l]) {
+                    let w = 1.0 / sk.markers[l].sigma_px;
+                    for k in 0..2 {
+                        n += ((w * (p[k] - uv[k])).abs() <= 3.0 * s) as usize;
+                    }
+                }
+            }
+        }
+    }
+    let p = (q.len() * sk.n_coords()) as f64;
+    let n = n as f64;
+    if n <= 1.1 * p {
+        10.0
+    } else {
+        (n / (n - p)).min(10.0)
+    }
+}
+
 /// The per-marker covariances of a solved problem (its parameter blocks hold the solution) built from
 /// `input` (the input the problem was built from).
 pub fn marker_uncertainty(
@@ -115,6 +156,7 @@ pub fn marker_uncertainty(
         .map(|&b| fp.problem.block(b).to_vec())
         .collect();
     let s = measurement_scale(input, &q, options.likelihood_threshold)?;
+    let s = s * residual_dof_factor(input, &q, options.likelihood_threshold, s).sqrt();
     let w0 = options.loss.evaluate(0.25).weight;
     let opts = CovarianceOptions {
         term_scale: vec![

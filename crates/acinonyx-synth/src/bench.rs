@@ -57,8 +57,9 @@ pub struct BenchOptions {
     pub multiview: bool,
     /// Skip runs already in `results.jsonl`.
     pub resume: bool,
-    /// Height of the ground plane of the dataset's world frame (m).
-    pub ground: f64,
+    /// Height of the ground plane of the dataset's world frame (m); default per segment its lowest
+    /// marker ([`crate::trial::lowest_marker`]).
+    pub ground: Option<f64>,
 }
 
 /// The default geometries: each direction at three (distance, height) pairs spanning 4–15 m and
@@ -336,12 +337,13 @@ pub fn run_benchmark(o: &BenchOptions) -> Result<Vec<RunResult>> {
         }
         let truth: Vec<Vec<[f64; 3]>> = states.iter().map(|q| skeleton.markers(q)).collect();
         let cent = centroids(&truth);
+        let ground = o.ground.unwrap_or_else(|| crate::trial::lowest_marker(&truth));
         let mut jobs: Vec<(String, String, Vec<SynthCamera>, bool)> = vec![];
         for g in &o.geometries {
             jobs.push((
                 g.label(),
                 g.direction.name().to_string(),
-                vec![geometry_camera("cam1", &intr, g, &cent, o.ground)?],
+                vec![geometry_camera("cam1", &intr, g, &cent, ground)?],
                 false,
             ));
         }
@@ -356,7 +358,7 @@ pub fn run_benchmark(o: &BenchOptions) -> Result<Vec<RunResult>> {
                         &intr,
                         &Geometry { direction, ..g0 },
                         &cent,
-                        o.ground,
+                        ground,
                     )
                 })
                 .collect::<Result<Vec<_>>>()?;
@@ -383,7 +385,7 @@ pub fn run_benchmark(o: &BenchOptions) -> Result<Vec<RunResult>> {
                 skeleton_name: "cheetah-24".into(),
                 animal: Some(o.animal.clone()),
                 trial_name: format!("segment {k}, {label}"),
-                ground: o.ground,
+                ground,
                 min_in_view: 0.75,
                 crop: true,
                 description: json!({"segment": k, "geometry": label, "data": o.data.display().to_string(),

@@ -82,11 +82,13 @@ pub struct SynthArgs {
     /// Frame rate (Hz); default --trial's metadata.
     #[arg(long)]
     pub fps: Option<f64>,
-    /// Height of the ground plane in the states' world frame (m); default --trial's metadata, else 0.
+    /// Height of the ground plane in the states' world frame (m) [default: the lowest marker of the
+    /// trajectory]. With the trial's cameras the trajectory is moved vertically onto the trial's ground
+    /// (its metadata's `ground_plane_height`, else 0) unless --keep-position.
     #[arg(long)]
     pub ground: Option<f64>,
     /// With the trial's cameras: keep the trajectory where it is (default: moved horizontally so its
-    /// mean centroid is where the cameras' optical axes meet).
+    /// mean centroid is where the cameras' optical axes meet, and vertically onto the trial's ground).
     #[arg(long)]
     pub keep_position: bool,
     /// Keep every frame (default: cut to the longest run of frames some camera sees ¾ of the markers in).
@@ -151,9 +153,9 @@ pub struct BenchArgs {
     /// Skip the runs already in OUT/results.jsonl.
     #[arg(long)]
     pub resume: bool,
-    /// Height of the dataset's ground plane (m).
-    #[arg(long, default_value_t = 0.0)]
-    pub ground: f64,
+    /// Height of the dataset's ground plane (m) [default: per segment, its lowest marker].
+    #[arg(long)]
+    pub ground: Option<f64>,
     /// Output folder (trials, runs, priors, results.jsonl, table.md).
     #[arg(long)]
     pub out: PathBuf,
@@ -249,7 +251,12 @@ fn synth(a: &SynthArgs) -> Result<()> {
         .fps
         .or(meta.fps)
         .with_context(|| format!("{}: no fps in metadata.json; pass --fps", trial.display()))?;
-    let ground = a.ground.or(meta.ground_plane_height).unwrap_or(0.0);
+    let first_truth: Vec<Vec<[f64; 3]>> = q.iter().map(|x| skeleton.markers(x)).collect();
+    let states_ground = a
+        .ground
+        .unwrap_or_else(|| crate::trial::lowest_marker(&first_truth));
+    let trial_ground = meta.ground_plane_height.unwrap_or(0.0);
+    let mut ground = states_ground;
     let pick = |name: &str| {
         all_cams
             .iter()
@@ -263,7 +270,7 @@ fn synth(a: &SynthArgs) -> Result<()> {
                 )
             })
     };
-    let mut shift = [0.0; 2];
+    let mut shift = [0.0; 3];
     let cams = if geometries.is_empty() {
         let cams = match &a.cameras {
             Some(n) => n.iter().map(|n| pick(n)).collect::<Result<Vec<_>>>()?,
@@ -277,13 +284,18 @@ fn synth(a: &SynthArgs) -> Result<()> {
             let target = look_point(&cams, mean[2]).context(
                 "the cameras' optical axes do not meet in front of them: pass --keep-position",
             )?;
-            shift = [target[0] - mean[0], target[1] - mean[1]];
+            shift = [
+                target[0] - mean[0],
+                target[1] - mean[1],
+                trial_ground - states_ground,
+            ];
             let root = skeleton.root_position();
             for x in &mut q {
-                for (axis, r) in root.iter().take(2).enumerate() {
+                for (axis, r) in root.iter().enumerate() {
                     x[r.index] += r.sign * shift[axis];
                 }
             }
+            ground = trial_ground;
         }
         cams
     } else {
@@ -318,7 +330,7 @@ fn synth(a: &SynthArgs) -> Result<()> {
             "states": states.display().to_string(),
             "cameras_from": trial.display().to_string(),
             "geometry": geometries.iter().map(|g| g.label()).collect::<Vec<_>>(),
-            "horizontal_shift_m": shift,
+            "shift_m": shift,
             "noise": noise.source,
             "seed": a.seed,
         }),

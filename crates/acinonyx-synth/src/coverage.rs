@@ -8,7 +8,7 @@ use serde::Serialize;
 pub const CHI2_3_95: f64 = 7.814_727_903_251_178;
 
 /// Coverage of one or more reconstructions.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct Coverage {
     /// (frame, marker) pairs with an estimate, a covariance and a truth.
     pub n: usize,

@@ -86,9 +86,9 @@ pub fn fit_mixture(e: &[[f64; 2]]) -> Result<(f64, f64, f64, Vec<f64>)> {
     let r2: Vec<f64> = e.iter().map(|v| v[0] * v[0] + v[1] * v[1]).collect();
     let mut abs: Vec<f64> = e.iter().flat_map(|v| [v[0].abs(), v[1].abs()]).collect();
     abs.sort_by(f64::total_cmp);
-    let mut sc = (1.4826 * abs[abs.len() / 2]).max(1e-3);
+    let mut sc: f64 = (1.4826 * abs[abs.len() / 2]).max(1e-3);
     let mut so = 8.0 * sc;
-    let mut rate = 0.05;
+    let mut rate: f64 = 0.05;
     let mut gamma = vec![0.0; e.len()];
     for _ in 0..500 {
         let (mut w0, mut s0, mut w1, mut s1) = (0.0, 0.0, 0.0, 0.0);
@@ -201,6 +201,23 @@ pub fn fit_trials(trials: &[impl AsRef<Path>], reference_rel: &Path) -> Result<N
     }
     let pooled: Vec<Track> = by_marker.values().flatten().cloned().collect();
     let default = fit_marker(&pooled)?;
+    let mut radii: Vec<f64> = pooled
+        .iter()
+        .flatten()
+        .flatten()
+        .map(|e| (e[0] * e[0] + e[1] * e[1]).sqrt())
+        .collect();
+    radii.sort_by(f64::total_cmp);
+    let q = |p: f64| radii[((p * radii.len() as f64) as usize).min(radii.len() - 1)];
+    notes.push(format!(
+        "measured radial residual |e| (px): median {:.1}, p90 {:.1}, p95 {:.1}, p99 {:.1}; beyond 50 px {:.1} %, beyond 100 px {:.1} %",
+        q(0.5),
+        q(0.9),
+        q(0.95),
+        q(0.99),
+        100.0 * radii.iter().filter(|&&r| r > 50.0).count() as f64 / radii.len() as f64,
+        100.0 * radii.iter().filter(|&&r| r > 100.0).count() as f64 / radii.len() as f64
+    ));
     notes.insert(
         0,
         format!(

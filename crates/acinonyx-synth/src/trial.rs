@@ -126,6 +126,16 @@ pub fn centroids(truth: &[Vec<[f64; 3]>]) -> Vec<[f64; 3]> {
         .collect()
 }
 
+/// The height of the lowest marker over all frames: a trajectory's ground plane when nothing else
+/// says where it is (the lowest foot of a run touches the ground).
+pub fn lowest_marker(truth: &[Vec<[f64; 3]>]) -> f64 {
+    truth
+        .iter()
+        .flatten()
+        .map(|p| p[2])
+        .fold(f64::INFINITY, f64::min)
+}
+
 /// The true pixel of `x` in `cam`, if in view (in front, within [`MAX_OFF_AXIS_DEG`] of the axis,
 /// inside the image).
 pub fn view(cam: &Camera, ext: &acinonyx_camera::Extrinsics, x: [f64; 3]) -> Option<[f64; 2]> {
