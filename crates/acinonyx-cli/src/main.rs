@@ -43,6 +43,8 @@ enum Command {
     TrackSweep(acinonyx_tracksim::TrackSweepArgs),
     /// Rotating-camera rig: synchronise its logs into a trial, calibrate the camera-on-motor mounts.
     Rig(acinonyx_rig::cli::RigArgs),
+    /// Synthetic trials with known truth, the noise model fitted to real detections, the generalisation benchmark.
+    Synth(acinonyx_synth::SynthCommand),
     /// Train data-driven priors (GMM pose prior, linear motion prior).
     Prior {
         #[command(subcommand)]
@@ -230,6 +232,7 @@ fn main() {
         Command::TrackSim(a) => acinonyx_tracksim::run(&a),
         Command::TrackSweep(a) => acinonyx_tracksim::run_sweep(&a),
         Command::Rig(a) => acinonyx_rig::cli::run(&a),
+        Command::Synth(a) => acinonyx_synth::run(&a),
         Command::Prior {
             command: PriorCommand::Train(a),
         } => acinonyx_prior::run_train(&a),
