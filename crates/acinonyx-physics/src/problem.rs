@@ -215,7 +215,10 @@ pub fn build(
         }
         if let Some(com) = &com_points {
             let mut nb = vec![q_blocks[f - 1], q_blocks[f], q_blocks[f + 1]];
-            nb.extend(on.iter().map(|&ft| grf_blocks[f][ft].expect("stance block")));
+            nb.extend(
+                on.iter()
+                    .map(|&ft| grf_blocks[f][ft].expect("stance block")),
+            );
             pr.add_residual_block(
                 "newton",
                 Box::new(NewtonBlock {

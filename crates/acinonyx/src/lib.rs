@@ -23,12 +23,11 @@
 //!   folder holds exactly the files of the last run ([`output`]).
 //! * [`run_batch`] reconstructs every trial folder of a project (AcinoSet or Anipose layout) the same way,
 //!   in parallel, resumable and sharded for a cluster, and writes `batch.csv` and `index.html` ([`batch`]).
-
-pub mod batch;
 //! * [`trial_from_arrays`] assembles a trial from 2-D points and cameras held in memory (what the Python
 //!   package's `reconstruct_arrays` calls), validated as the folder's files are.
 
 pub mod arrays;
+pub mod batch;
 pub mod options;
 pub mod output;
 pub mod physics;
@@ -39,11 +38,11 @@ pub mod states;
 pub mod trial;
 pub mod uncertainty;
 
-pub use batch::{run_batch, BatchEvent, BatchOptions, BatchSummary, Shard, Status, TrialRow};
 pub use acinonyx_io::CalibrationUnits;
+pub use arrays::{trial_from_arrays, ArrayCamera, ArrayPose, ArrayTrial, DistortionModel};
+pub use batch::{run_batch, BatchEvent, BatchOptions, BatchSummary, Shard, Status, TrialRow};
 pub use options::{Method, ReconstructOptions};
 pub use run::{reconstruct, Progress, Reconstruction};
-pub use arrays::{trial_from_arrays, ArrayCamera, ArrayPose, ArrayTrial, DistortionModel};
 pub use trial::{load_skeleton, load_trial, prepare_trial, LoadedTrial};
 
 /// Errors carry their context chain (file, line or field, what was expected); `{:#}` prints it whole.
