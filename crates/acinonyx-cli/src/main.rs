@@ -311,7 +311,11 @@ fn run_batch(a: &BatchArgs) -> Result<()> {
         s.index.display()
     );
     if s.count(Status::Failed) > 0 {
-        anyhow::bail!("{} trial(s) failed (see {})", s.count(Status::Failed), s.csv.display());
+        anyhow::bail!(
+            "{} trial(s) failed (see {})",
+            s.count(Status::Failed),
+            s.csv.display()
+        );
     }
     Ok(())
 }

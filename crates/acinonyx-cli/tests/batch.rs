@@ -122,7 +122,11 @@ fn a_broken_trial_fails_alone_and_a_rerun_skips_everything() {
     let out = p.parent().unwrap().join("out");
     let o = batch(&p, &out, &["--jobs", "2"]);
     let stderr = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(1), "a failed trial fails the run: {stderr}");
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "a failed trial fails the run: {stderr}"
+    );
     assert!(!stderr.contains("panicked"), "{stderr}");
     let st = status(&out);
     assert_eq!(

@@ -189,10 +189,7 @@ pub fn parse_calibration(path: &Path, text: &str, units: CalibrationUnits) -> Re
             Some(Value::String(s)) if !s.trim().is_empty() => s.clone(),
             Some(Value::String(_)) => return Err(cam.err("name", "empty name")),
             Some(v) => {
-                return Err(cam.err(
-                    "name",
-                    format!("expected a string, found {}", v.type_str()),
-                ))
+                return Err(cam.err("name", format!("expected a string, found {}", v.type_str())))
             }
             None => key.clone(),
         };
@@ -451,7 +448,10 @@ adjusted = false
             let back = parse_calibration(Path::new("w.toml"), &text, units).unwrap();
             assert_eq!(back.names, s.names);
             for (a, b) in s.cameras.iter().zip(&back.cameras) {
-                assert_eq!((a.k, &a.d, a.resolution, a.fisheye), (b.k, &b.d, b.resolution, b.fisheye));
+                assert_eq!(
+                    (a.k, &a.d, a.resolution, a.fisheye),
+                    (b.k, &b.d, b.resolution, b.fisheye)
+                );
                 for i in 0..3 {
                     assert!((a.t[i] - b.t[i]).abs() < 1e-12);
                     for j in 0..3 {
@@ -471,23 +471,46 @@ adjusted = false
         };
         let bad = TOML.replace("[1000.0, 0.0, 960.0]", "[1000.0, 0.0]");
         let m = e(&bad, CalibrationUnits::Mm);
-        assert!(m.contains("c.toml") && m.contains("[cam_0].matrix[0]"), "{m}");
+        assert!(
+            m.contains("c.toml") && m.contains("[cam_0].matrix[0]"),
+            "{m}"
+        );
         let far = TOML.replace("3000.0]", "3.0e6]");
         let m = e(&far, CalibrationUnits::M);
         assert!(m.contains("[cam_0].translation"), "{m}");
         assert!(parse_calibration(Path::new("c.toml"), &far, CalibrationUnits::Mm).is_ok());
         let dup = TOML.replace("name = \"cam2\"", "name = \"cam1\"");
         assert!(e(&dup, CalibrationUnits::Mm).contains("[cam_1].name"));
-        let m = e("[cam_0]\nname = \"a\"\n[cam_1\nname=1", CalibrationUnits::Mm);
+        let m = e(
+            "[cam_0]\nname = \"a\"\n[cam_1\nname=1",
+            CalibrationUnits::Mm,
+        );
         assert!(m.contains("<document>") && m.contains("line 3"), "{m}");
-        let m = e(&TOML.replace("translation = [-1.0, 0.0, 2.5]\n", ""), CalibrationUnits::Mm);
-        assert!(m.contains("[cam_1].translation") && m.contains("missing"), "{m}");
-        let m = e(&TOML.replace("fisheye = false", "fisheye = 1"), CalibrationUnits::Mm);
+        let m = e(
+            &TOML.replace("translation = [-1.0, 0.0, 2.5]\n", ""),
+            CalibrationUnits::Mm,
+        );
+        assert!(
+            m.contains("[cam_1].translation") && m.contains("missing"),
+            "{m}"
+        );
+        let m = e(
+            &TOML.replace("fisheye = false", "fisheye = 1"),
+            CalibrationUnits::Mm,
+        );
         assert!(m.contains("[cam_1].fisheye"), "{m}");
-        let m = e(&TOML.replace("fisheye = false", "fisheye = true").replace("0.001, 0.002]", "0.001, 0.002, 0.0]"), CalibrationUnits::Mm);
+        let m = e(
+            &TOML
+                .replace("fisheye = false", "fisheye = true")
+                .replace("0.001, 0.002]", "0.001, 0.002, 0.0]"),
+            CalibrationUnits::Mm,
+        );
         assert!(m.contains("[cam_1].distortions"), "{m}");
         assert!(e("[metadata]\nx = 1\n", CalibrationUnits::M).contains("no camera tables"));
-        let m = e(&TOML.replace("[1920, 1080]", "[1920.5, 1080]"), CalibrationUnits::Mm);
+        let m = e(
+            &TOML.replace("[1920, 1080]", "[1920.5, 1080]"),
+            CalibrationUnits::Mm,
+        );
         assert!(m.contains("[cam_0].size"), "{m}");
     }
 }

@@ -107,7 +107,9 @@ pub(crate) fn parse_sleap_file(
         }
     }
     let open = |name: &str| -> Result<hdf5_reader::Dataset> {
-        let ds = file.dataset(&format!("/{name}")).map_err(|e| h5err(name, e))?;
+        let ds = file
+            .dataset(&format!("/{name}"))
+            .map_err(|e| h5err(name, e))?;
         let n = ds.num_elements().unwrap_or(u64::MAX);
         let size = ds.raw_element_size().map_or(u64::MAX, |s| s as u64);
         check_declared(path, &format!("/{name}"), n, size, limit, n_bytes)?;
@@ -145,11 +147,8 @@ pub(crate) fn parse_sleap_file(
         "tracks",
         &["track", "xy", "node", "frame"],
     )?;
-    let (n_tracks, n_nodes, n_frames) = (
-        tracks.len("track"),
-        tracks.len("node"),
-        tracks.len("frame"),
-    );
+    let (n_tracks, n_nodes, n_frames) =
+        (tracks.len("track"), tracks.len("node"), tracks.len("frame"));
     if tracks.len("xy") != 2 {
         return Err(IoError::hdf5(
             path,
@@ -374,7 +373,9 @@ fn read_array(
         ));
     };
     let (size, float, signed) = match ds.dtype() {
-        Datatype::FloatingPoint { size, .. } if matches!(size, 4 | 8) => (*size as usize, true, true),
+        Datatype::FloatingPoint { size, .. } if matches!(size, 4 | 8) => {
+            (*size as usize, true, true)
+        }
         Datatype::FixedPoint { size, signed, .. } if matches!(size, 1 | 2 | 4 | 8) => {
             (*size as usize, false, *signed)
         }
@@ -383,7 +384,11 @@ fn read_array(
                 (size as usize, false, signed)
             }
             _ => {
-                return Err(IoError::hdf5(path, &obj, "unsupported enumeration base type"));
+                return Err(IoError::hdf5(
+                    path,
+                    &obj,
+                    "unsupported enumeration base type",
+                ));
             }
         },
         other => {

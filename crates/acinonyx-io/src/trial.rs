@@ -5,7 +5,9 @@ use std::path::{Path, PathBuf};
 
 use serde_json::Value;
 
-use crate::calibration::{find_calibration, is_calibration_toml, read_calibration, CalibrationUnits};
+use crate::calibration::{
+    find_calibration, is_calibration_toml, read_calibration, CalibrationUnits,
+};
 use crate::detections::Detections2d;
 use crate::error::{IoError, Result};
 use crate::limits::{MAX_FPS, MAX_FRAME_GAP, MAX_HEIGHT_M};

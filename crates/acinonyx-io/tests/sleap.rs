@@ -125,7 +125,9 @@ fn default_layout(path: &Path, names_dtype: &str) -> Value {
     let scores: Vec<Value> = (0..2)
         .map(|t| {
             json!((0..3)
-                .map(|n| (0..N_FRAMES).map(|f| pt(t, n, f).map(|p| p.2)).collect::<Vec<_>>())
+                .map(|n| (0..N_FRAMES)
+                    .map(|f| pt(t, n, f).map(|p| p.2))
+                    .collect::<Vec<_>>())
                 .collect::<Vec<_>>())
         })
         .collect();
@@ -211,7 +213,9 @@ fn sleap_dims_attribute_orders_the_axes() {
     let scores: Vec<Value> = (0..N_FRAMES)
         .map(|f| {
             json!((0..3)
-                .map(|n| (0..2).map(|t| point(t, n, f).map(|p| p.2)).collect::<Vec<_>>())
+                .map(|n| (0..2)
+                    .map(|t| point(t, n, f).map(|p| p.2))
+                    .collect::<Vec<_>>())
                 .collect::<Vec<_>>())
         })
         .collect();
@@ -272,7 +276,9 @@ fn bad_sleap_files_name_file_and_object() {
     );
     for (spec, object, what) in &cases {
         let path = PathBuf::from(spec["path"].as_str().unwrap());
-        let e = acinonyx_io::read_sleap_h5(&path, 0).unwrap_err().to_string();
+        let e = acinonyx_io::read_sleap_h5(&path, 0)
+            .unwrap_err()
+            .to_string();
         assert!(
             e.contains(path.file_name().unwrap().to_str().unwrap())
                 && e.contains(object)

@@ -103,7 +103,10 @@ pub fn is_trial(dir: &Path) -> bool {
 /// root) is not searched. Error when the project is not a folder or holds no trial.
 pub fn discover_trials(project: &Path, exclude: Option<&Path>) -> Result<Vec<BatchTrial>> {
     if !project.is_dir() {
-        bail!("{}: not a folder (expected a project of trial folders)", project.display());
+        bail!(
+            "{}: not a folder (expected a project of trial folders)",
+            project.display()
+        );
     }
     let canon = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
     let exclude = exclude.map(canon);
@@ -122,7 +125,8 @@ pub fn discover_trials(project: &Path, exclude: Option<&Path>) -> Result<Vec<Bat
         if rel.len() > 32 {
             bail!("{}: folders nested more than 32 deep", dir.display());
         }
-        let rd = std::fs::read_dir(&dir).with_context(|| format!("{}: cannot list", dir.display()))?;
+        let rd =
+            std::fs::read_dir(&dir).with_context(|| format!("{}: cannot list", dir.display()))?;
         for e in rd {
             let e = e.with_context(|| format!("{}: cannot list", dir.display()))?;
             let p = e.path();
@@ -543,7 +547,10 @@ pub fn batch_csv(rows: &[TrialRow]) -> Result<String> {
                 .reprojection_median_px
                 .filter(|v| v.is_finite())
                 .map(|v| format!("{v:.3}"))),
-            opt(r.seconds.filter(|v| v.is_finite()).map(|v| format!("{v:.3}"))),
+            opt(r
+                .seconds
+                .filter(|v| v.is_finite())
+                .map(|v| format!("{v:.3}"))),
             r.status.name().to_string(),
             opt(r.error.clone()),
         ])?;
@@ -680,7 +687,9 @@ mod tests {
         // The project itself a trial: one trial, named after the folder.
         let one = discover_trials(&p.join("2019/lily/run"), None).unwrap();
         assert_eq!(one[0].name, "run");
-        let e = discover_trials(&p.join("notes"), None).unwrap_err().to_string();
+        let e = discover_trials(&p.join("notes"), None)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("no trial folders"), "{e}");
     }
 
@@ -708,6 +717,9 @@ mod tests {
         assert_eq!(&recs[0][5], "1.250");
         assert_eq!(&recs[1][8], "x.csv: line 3: bad, \"quoted\"");
         let html = index_html(&rows, Path::new("/nonexistent"));
-        assert!(html.contains("c&lt;d&gt;") && html.contains("line 3"), "{html}");
+        assert!(
+            html.contains("c&lt;d&gt;") && html.contains("line 3"),
+            "{html}"
+        );
     }
 }

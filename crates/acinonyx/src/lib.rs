@@ -33,8 +33,8 @@ pub mod states;
 pub mod trial;
 pub mod uncertainty;
 
-pub use batch::{run_batch, BatchEvent, BatchOptions, BatchSummary, Shard, Status, TrialRow};
 pub use acinonyx_io::CalibrationUnits;
+pub use batch::{run_batch, BatchEvent, BatchOptions, BatchSummary, Shard, Status, TrialRow};
 pub use options::{Method, ReconstructOptions};
 pub use run::{reconstruct, Progress, Reconstruction};
 pub use trial::{load_skeleton, load_trial, LoadedTrial};

@@ -15,7 +15,9 @@ use serde_json::json;
 fn data_dir() -> PathBuf {
     std::env::var_os("ACINONYX_DATA")
         .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data")))
+        .unwrap_or_else(|| {
+            PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data"))
+        })
 }
 
 /// The test venv's Python (`.ci/venv.sh`), or `None` with the reason printed.
@@ -134,7 +136,8 @@ fn lily_from_dlc_sleap_and_anipose_gives_bit_identical_positions() {
     let names: Vec<String> = (1..=6).map(|k| format!("cam{k}")).collect();
 
     // The calibration.toml (in mm, the default), and the scene it reads back as.
-    let original = acinonyx_io::read_scene(lily.join("extrinsic_calib/6_cam_scene_sba.json")).unwrap();
+    let original =
+        acinonyx_io::read_scene(lily.join("extrinsic_calib/6_cam_scene_sba.json")).unwrap();
     let named = acinonyx_io::Scene {
         names: Some(names.clone()),
         ..original.clone()
@@ -144,7 +147,8 @@ fn lily_from_dlc_sleap_and_anipose_gives_bit_identical_positions() {
     std::fs::create_dir_all(anipose.join("pose-2d")).unwrap();
     std::fs::write(anipose.join("calibration.toml"), &toml).unwrap();
     let via_toml =
-        acinonyx_io::read_calibration(anipose.join("calibration.toml"), CalibrationUnits::Mm).unwrap();
+        acinonyx_io::read_calibration(anipose.join("calibration.toml"), CalibrationUnits::Mm)
+            .unwrap();
     let worst = original
         .cameras
         .iter()
@@ -194,7 +198,10 @@ fn lily_from_dlc_sleap_and_anipose_gives_bit_identical_positions() {
     assert_eq!(from_dlc.cameras, names);
     assert_eq!(from_anipose.cameras, names);
     assert_eq!(from_dlc.frames, from_anipose.frames);
-    assert!(bits(&from_dlc) == bits(&from_anipose), "DLC and Anipose differ");
+    assert!(
+        bits(&from_dlc) == bits(&from_anipose),
+        "DLC and Anipose differ"
+    );
     assert_eq!(from_dlc.states, from_anipose.states);
     eprintln!(
         "DLC = Anipose: {} frames, {} markers, bit-identical",
@@ -210,7 +217,9 @@ fn lily_from_dlc_sleap_and_anipose_gives_bit_identical_positions() {
         .filter_map(|(a, b)| Some((a.as_ref()?, b.as_ref()?)))
         .flat_map(|(a, b)| (0..3).map(move |i| (a[i] - b[i]).abs()))
         .fold(0.0f64, f64::max);
-    eprintln!("original scene vs its calibration.toml round trip: largest position difference {dmax:e} m");
+    eprintln!(
+        "original scene vs its calibration.toml round trip: largest position difference {dmax:e} m"
+    );
 
     let Some(py) = venv_python() else { return };
     write_sleap(&py, &dlc);
