@@ -205,7 +205,7 @@ pub enum DlcPreference {
 /// Options of [`load_trial`].
 #[derive(Debug, Clone, Default)]
 pub struct TrialOptions {
-    /// Use this scene file instead of the [`find_scene`] lookup.
+    /// Use this scene file (AcinoSet JSON, or a calibration.toml by its `.toml` extension) instead of the lookup.
     pub scene: Option<PathBuf>,
     /// Use these cameras (by name: the metadata's `cameras` list, else `cam<k>`) instead of every camera.
     pub cameras: Option<Vec<String>>,
@@ -586,7 +586,12 @@ fn calibration_here(dir: &Path) -> Result<Option<PathBuf>> {
 }
 
 /// Loads a trial folder: optional `metadata.json`, one 2D file per camera from `dlc/` (`.h5` preferred over a
-/// `.csv` of the same stem, see [`TrialOptions::prefer`]) or `points2d/`, and the scene (see [`find_scene`]).
+/// `.csv` of the same stem, see [`TrialOptions::prefer`]), `sleap/` (`<camera>.analysis.h5`, track
+/// [`TrialOptions::track`]), `pose-2d/` (Anipose) or `points2d/`, and the calibration: [`TrialOptions::scene`]
+/// when given (a `.toml` is read as a calibration.toml), else a calibration.toml (an Anipose trial's by
+/// [`find_calibration`]; any other trial's only in its own folder), else the AcinoSet scene ([`find_scene`]).
+/// A calibration.toml's translations are in [`TrialOptions::calibration_units`], and its camera names name
+/// the cameras as metadata.json's `cameras` list does (the two must agree when both are given).
 ///
 /// Camera names: when metadata.json lists `cameras`, the list names the scene's cameras in order (a 4-camera
 /// scene listed as `cam1, cam2, cam3, cam6` has `cam6` as its fourth camera), each file belongs to the listed
