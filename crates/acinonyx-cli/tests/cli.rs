@@ -644,6 +644,9 @@ fn physics_options_on_another_method_are_errors() {
     let e = reconstruct_fails(&out, &["--contacts", "c.json"]);
     assert!(e.contains("--contacts applies to --method physics"), "{e}");
     let e = reconstruct_fails(&out, &["--method", "tri", "--ground-height", "0.1"]);
-    assert!(e.contains("--ground-height applies to --method physics"), "{e}");
+    assert!(
+        e.contains("--ground-height applies to --method physics"),
+        "{e}"
+    );
     assert_nothing_written(&out);
 }

@@ -128,7 +128,10 @@ fn compare_kinetics(name: &str, out: &Path, trial: &Path, bw: f64) {
         };
         let a = axes.find(axis).unwrap();
         let p: Vec<f64> = idx.iter().map(|&i| t[i][a].as_f64().unwrap()).collect();
-        let o: Vec<f64> = rows.iter().map(|r| r[c].parse::<f64>().unwrap() / bw).collect();
+        let o: Vec<f64> = rows
+            .iter()
+            .map(|r| r[c].parse::<f64>().unwrap() / bw)
+            .collect();
         let (r, s) = corr_scale(&o, &p);
         line.push(format!("{col}: r {r:.2} scale {s:.2}"));
     }
@@ -239,12 +242,16 @@ fn monocular_physics_on_the_dev_trials_obeys_newton_and_beats_the_papers_physics
 #[test]
 #[ignore = "real data: needs ../shared/data"]
 fn a_bad_contact_file_is_an_error_naming_it_and_writes_nothing() {
-    let tmp = std::env::temp_dir().join(format!("acinonyx-real-badcontacts-{}", std::process::id()));
+    let tmp =
+        std::env::temp_dir().join(format!("acinonyx-real-badcontacts-{}", std::process::id()));
     std::fs::create_dir_all(&tmp).unwrap();
     let trial = data().join("testset/2019_03_07_phantom_run");
     let good = std::fs::read_to_string(trial.join("reference/paper_contacts.json")).unwrap();
     for (bad, expect) in [
-        (good.replace("HBR_foot", "tail_foot"), "unknown foot `tail_foot`"),
+        (
+            good.replace("HBR_foot", "tail_foot"),
+            "unknown foot `tail_foot`",
+        ),
         (good.replacen("[[", "[[10,", 1), "outside the trial"),
     ] {
         let file = tmp.join("contacts.json");

@@ -38,7 +38,6 @@ mod zero_pose;
 pub use build::{build, FteProblem};
 pub use evaluate::{acinoset_objective, reprojection_errors, stats, without_gross_outliers};
 pub use init::initialise;
-pub use zero_pose::trunk_marker;
 pub use input::{
     default_max_iterations, FteError, Input, Options, DEFAULT_SIDE_SLIP_SIGMA,
     MONOCULAR_MAX_ITERATIONS,
@@ -47,3 +46,4 @@ pub use monocular::MAX_MONOCULAR_RANGE;
 pub use reconstruct::{reconstruct, Solution};
 pub use triangulation::{triangulate, triangulate_robust};
 pub use uncertainty::{marker_uncertainty, measurement_scale, MarkerUncertainty};
+pub use zero_pose::trunk_marker;

@@ -35,7 +35,9 @@ impl CostFunction for EomBlock {
         let dy = &self.dynamics;
         let (p, k, nf) = (dy.n_coords(), dy.n_torques(), dy.n_feet());
         let bw = dy.body_weight();
-        let [q, dq, ddq] = self.stencil.states([params[0], params[1], params[2]], self.fps);
+        let [q, dq, ddq] = self
+            .stencil
+            .states([params[0], params[1], params[2]], self.fps);
         let tau: Vec<f64> = params[3].iter().map(|t| t * bw).collect();
         let mut forces = vec![0.0; 3 * nf];
         for (s, &foot) in self.stance_feet.iter().enumerate() {

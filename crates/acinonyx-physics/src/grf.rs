@@ -37,7 +37,11 @@ mod tests {
     fn edge_coefficients_span_the_friction_pyramid() {
         let mu = 0.8;
         // Every non-negative combination lies inside |Fx| + |Fy| ≤ μ Fz.
-        for l in [[0.1, 0.0, 0.3, 0.2], [1.0, 0.0, 0.0, 0.0], [0.2, 0.2, 0.2, 0.2]] {
+        for l in [
+            [0.1, 0.0, 0.3, 0.2],
+            [1.0, 0.0, 0.0, 0.0],
+            [0.2, 0.2, 0.2, 0.2],
+        ] {
             let f = force(mu, &l);
             assert!(f[0].abs() + f[1].abs() <= mu * f[2] + 1e-12);
         }

@@ -18,10 +18,19 @@ pub struct Schedule {
 impl Schedule {
     /// The stance matrix of a contact schedule over the trial's video frames `frames` (consecutive);
     /// errors name a foot the skeleton does not have or a contact outside the frames.
-    pub fn new(contacts: ContactSchedule, feet: &[String], frames: &[i64], what: &str) -> Result<Self> {
+    pub fn new(
+        contacts: ContactSchedule,
+        feet: &[String],
+        frames: &[i64],
+        what: &str,
+    ) -> Result<Self> {
         let (first, last) = match (frames.first(), frames.last()) {
             (Some(a), Some(b)) => (*a, *b),
-            _ => return Err(PhysicsError::Invalid(format!("{what}: the trial has no frames"))),
+            _ => {
+                return Err(PhysicsError::Invalid(format!(
+                    "{what}: the trial has no frames"
+                )))
+            }
         };
         let mut stance = vec![vec![false; frames.len()]; feet.len()];
         for (name, list) in &contacts.contacts {
@@ -54,7 +63,10 @@ impl Schedule {
 
     /// Number of stance frames of every foot.
     pub fn stance_counts(&self) -> Vec<usize> {
-        self.stance.iter().map(|s| s.iter().filter(|&&b| b).count()).collect()
+        self.stance
+            .iter()
+            .map(|s| s.iter().filter(|&&b| b).count())
+            .collect()
     }
 }
 
@@ -87,22 +99,31 @@ pub fn parse_contacts(text: &str, feet: &[String], frames: &[i64], what: &str) -
     let obj = v
         .get("contacts")
         .and_then(|c| c.as_object())
-        .ok_or_else(|| bad("expected an object field `contacts` mapping foot names to contact lists".into()))?;
+        .ok_or_else(|| {
+            bad("expected an object field `contacts` mapping foot names to contact lists".into())
+        })?;
     let mut contacts = Vec::new();
     for (name, list) in obj {
         let foot = feet.iter().position(|n| n == name).ok_or_else(|| {
-            bad(format!("unknown foot `{name}` (the skeleton's feet: {})", feet.join(", ")))
+            bad(format!(
+                "unknown foot `{name}` (the skeleton's feet: {})",
+                feet.join(", ")
+            ))
         })?;
         if list.is_null() {
             contacts.push((name.clone(), None));
             continue;
         }
-        let arr = list
-            .as_array()
-            .ok_or_else(|| bad(format!("foot `{name}`: expected a list of [start, end, foot, role] or null")))?;
+        let arr = list.as_array().ok_or_else(|| {
+            bad(format!(
+                "foot `{name}`: expected a list of [start, end, foot, role] or null"
+            ))
+        })?;
         let mut out = Vec::new();
         for (i, c) in arr.iter().enumerate() {
-            let e = || bad(format!("foot `{name}`, contact {i}: expected [start, end, foot, \"leading\"|\"trailing\"|\"TBD\"] with integer frames"));
+            let e = || {
+                bad(format!("foot `{name}`, contact {i}: expected [start, end, foot, \"leading\"|\"trailing\"|\"TBD\"] with integer frames"))
+            };
             let a = c.as_array().ok_or_else(e)?;
             if a.len() < 2 {
                 return Err(e());
@@ -114,7 +135,12 @@ pub fn parse_contacts(text: &str, feet: &[String], frames: &[i64], what: &str) -
                 Some("trailing") => Role::Trailing,
                 _ => Role::Tbd,
             };
-            out.push(Contact { start, end, foot, role });
+            out.push(Contact {
+                start,
+                end,
+                foot,
+                role,
+            });
         }
         contacts.push((name.clone(), (!out.is_empty()).then_some(out)));
     }
@@ -158,7 +184,9 @@ pub fn estimate_ground(dynamics: &Dynamics, q: &[Vec<f64>]) -> Result<f64> {
         0.5 * (low[nf / 2 - 1] + low[nf / 2])
     };
     if !m.is_finite() {
-        return Err(PhysicsError::Invalid("no frames to estimate the ground from".into()));
+        return Err(PhysicsError::Invalid(
+            "no frames to estimate the ground from".into(),
+        ));
     }
     Ok(m)
 }
@@ -168,7 +196,9 @@ mod tests {
     use super::*;
 
     fn feet() -> Vec<String> {
-        ["HFL_foot", "HFR_foot", "HBL_foot", "HBR_foot"].map(String::from).to_vec()
+        ["HFL_foot", "HFR_foot", "HBL_foot", "HBR_foot"]
+            .map(String::from)
+            .to_vec()
     }
 
     #[test]
@@ -179,10 +209,18 @@ mod tests {
         assert_eq!(s.stance_counts(), [13, 13, 13, 13]);
         assert!(s.stance[3][144 - 135] && !s.stance[3][143 - 135]);
         assert_eq!(s.contacts.to_json(), text);
-        let e = parse_contacts(&text.replace("HBR_foot", "tail_foot"), &feet(), &frames, "c.json")
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("c.json") && e.contains("unknown foot `tail_foot`"), "{e}");
+        let e = parse_contacts(
+            &text.replace("HBR_foot", "tail_foot"),
+            &feet(),
+            &frames,
+            "c.json",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("c.json") && e.contains("unknown foot `tail_foot`"),
+            "{e}"
+        );
         let e = parse_contacts(&text.replace("180", "200"), &feet(), &frames, "c.json")
             .unwrap_err()
             .to_string();

@@ -38,7 +38,8 @@ pub fn solve_with_callback(
     match summary.termination {
         Termination::InvalidStart => {
             return Err(PhysicsError::Invalid(
-                "the physics solve did not run: the starting point is outside the cost's domain".into(),
+                "the physics solve did not run: the starting point is outside the cost's domain"
+                    .into(),
             ))
         }
         Termination::NumericalFailure => {
@@ -47,20 +48,31 @@ pub fn solve_with_callback(
             ))
         }
         _ if !summary.final_cost.is_finite() => {
-            return Err(PhysicsError::Invalid("the physics objective is not finite".into()))
+            return Err(PhysicsError::Invalid(
+                "the physics objective is not finite".into(),
+            ))
         }
         _ => {}
     }
     let dy = pp.dynamics.clone();
     let bw = dy.body_weight();
     let n = pp.q_blocks.len();
-    let q: Vec<Vec<f64>> = pp.q_blocks.iter().map(|&b| pp.problem.block(b).to_vec()).collect();
+    let q: Vec<Vec<f64>> = pp
+        .q_blocks
+        .iter()
+        .map(|&b| pp.problem.block(b).to_vec())
+        .collect();
     let mut torques = vec![None; n];
     let mut grf = vec![None; n];
     let mut eom_residual = vec![None; n];
     let (mut ss, mut cnt) = (0.0, 0usize);
     for f in 1..n - 1 {
-        let tau: Vec<f64> = pp.problem.block(pp.tau_blocks[f].expect("EOM frame")).iter().map(|t| t * bw).collect();
+        let tau: Vec<f64> = pp
+            .problem
+            .block(pp.tau_blocks[f].expect("EOM frame"))
+            .iter()
+            .map(|t| t * bw)
+            .collect();
         let feet: Vec<[f64; 3]> = pp.grf_blocks[f]
             .iter()
             .map(|b| match b {

@@ -43,7 +43,10 @@ fn window(rng: &mut StdRng, p: usize) -> [Vec<f64>; 3] {
 fn check(name: &str, cost: &dyn CostFunction, params: &[Vec<f64>]) {
     let refs: Vec<&[f64]> = params.iter().map(|v| v.as_slice()).collect();
     let worst = check_jacobians(cost, &refs, STEP);
-    assert!(worst < TOL, "{name}: Jacobian differs from finite differences by {worst:e}");
+    assert!(
+        worst < TOL,
+        "{name}: Jacobian differs from finite differences by {worst:e}"
+    );
 }
 
 #[test]
@@ -155,7 +158,10 @@ fn foot_band_and_no_slip_match_finite_differences_where_active_and_not() {
             }
         }
     }
-    assert!(active[0] > 0 && active[1] > 0, "the penalties were never active: {active:?}");
+    assert!(
+        active[0] > 0 && active[1] > 0,
+        "the penalties were never active: {active:?}"
+    );
 }
 
 #[test]
@@ -168,7 +174,10 @@ fn newton_block_matches_finite_differences_and_its_com_is_the_dynamics_com() {
         let w = window(&mut rng, p);
         let c = com.com(&w[1], None);
         let d = dy.centre_of_mass(&w[1]).unwrap();
-        assert!((0..3).all(|k| (c[k] - d[k]).abs() < 1e-12), "{c:?} vs {d:?}");
+        assert!(
+            (0..3).all(|k| (c[k] - d[k]).abs() < 1e-12),
+            "{c:?} vs {d:?}"
+        );
         let mut params = w.to_vec();
         for _ in 0..n_stance {
             params.push((0..4).map(|_| rng.random_range(0.0..0.5)).collect());

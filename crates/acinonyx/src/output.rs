@@ -101,7 +101,12 @@ pub fn com_csv(frames: &[i64], com: &acinonyx_dynamics::ComTrajectory) -> Result
         let v = com.velocity[k].or(last).unwrap_or([0.0; 3]);
         last = Some(v);
         finite_row("com.csv", *f, p.iter().chain(&v).copied())?;
-        writeln!(s, "{f},{},{},{},{},{},{}", p[0], p[1], p[2], v[0], v[1], v[2]).unwrap();
+        writeln!(
+            s,
+            "{f},{},{},{},{},{},{}",
+            p[0], p[1], p[2], v[0], v[1], v[2]
+        )
+        .unwrap();
     }
     Ok(s)
 }
@@ -160,7 +165,10 @@ impl Reconstruction {
         if plots && acinonyx_plot::font_available() {
             if let Some(k) = &self.kinetics {
                 files.push(("grf.svg".into(), crate::plots::grf_svg(k)?.into_bytes()));
-                files.push(("torques.svg".into(), crate::plots::torques_svg(k)?.into_bytes()));
+                files.push((
+                    "torques.svg".into(),
+                    crate::plots::torques_svg(k)?.into_bytes(),
+                ));
             }
             files.push((
                 "reprojection.svg".into(),

@@ -117,17 +117,21 @@ pub(crate) fn physics_stage(
     let t0 = Instant::now();
     let input = &trial.input;
     let frames = &input.frames;
-    let (ground, ground_source) = match (opts.ground_height, trial.trial.metadata.ground_plane_height) {
-        (Some(g), _) => (g, "--ground-height"),
-        (None, Some(g)) => (g, "metadata.json"),
-        (None, None) => (
-            acinonyx_physics::estimate_ground(&dy, q_kin)?,
-            "estimated: median over feet of each foot's lowest point in the kinematic solution",
-        ),
-    };
+    let (ground, ground_source) =
+        match (opts.ground_height, trial.trial.metadata.ground_plane_height) {
+            (Some(g), _) => (g, "--ground-height"),
+            (None, Some(g)) => (g, "metadata.json"),
+            (None, None) => (
+                acinonyx_physics::estimate_ground(&dy, q_kin)?,
+                "estimated: median over feet of each foot's lowest point in the kinematic solution",
+            ),
+        };
     let (schedule, contacts_source) = match schedule_file {
         Some(s) => (s, opts.contacts.as_ref().map(|p| p.display().to_string())),
-        None => (detect_schedule(&dy, q_kin, frames, input.fps, ground)?, None),
+        None => (
+            detect_schedule(&dy, q_kin, frames, input.fps, ground)?,
+            None,
+        ),
     };
     let prior = match &opts.prior {
         Some(p) if !opts.no_pose_prior => Some(

@@ -203,7 +203,10 @@ pub fn grf_svg(k: &crate::physics::Kinetics) -> Result<String> {
     if k.frames.is_empty() || nf == 0 {
         bail!("no frames with forces to plot");
     }
-    let (f0, f1) = (k.frames[0] as f64 - 0.5, *k.frames.last().expect("non-empty") as f64 + 0.5);
+    let (f0, f1) = (
+        k.frames[0] as f64 - 0.5,
+        *k.frames.last().expect("non-empty") as f64 + 0.5,
+    );
     let fmax = k
         .grf
         .iter()
@@ -219,7 +222,10 @@ pub fn grf_svg(k: &crate::physics::Kinetics) -> Result<String> {
         for (ft, area) in root.split_evenly((nf, 1)).into_iter().enumerate() {
             let mut chart = ChartBuilder::on(&area)
                 .caption(
-                    format!("{}: ground reaction force (N, world; stance shaded)", k.feet[ft]),
+                    format!(
+                        "{}: ground reaction force (N, world; stance shaded)",
+                        k.feet[ft]
+                    ),
                     (FONT, 14),
                 )
                 .margin(8)
@@ -239,10 +245,16 @@ pub fn grf_svg(k: &crate::physics::Kinetics) -> Result<String> {
                     },
                 ))
                 .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
-            for (c, (name, color)) in [("Fx", RED), ("Fy", GREEN), ("Fz", BLUE)].into_iter().enumerate() {
+            for (c, (name, color)) in [("Fx", RED), ("Fy", GREEN), ("Fz", BLUE)]
+                .into_iter()
+                .enumerate()
+            {
                 chart
                     .draw_series(LineSeries::new(
-                        k.frames.iter().zip(&k.grf).map(|(f, g)| (*f as f64, g[ft][c])),
+                        k.frames
+                            .iter()
+                            .zip(&k.grf)
+                            .map(|(f, g)| (*f as f64, g[ft][c])),
                         color.stroke_width(2),
                     ))
                     .map_err(|e| anyhow::anyhow!("plot: {e}"))?
@@ -267,7 +279,10 @@ pub fn torques_svg(k: &crate::physics::Kinetics) -> Result<String> {
     if k.frames.is_empty() || k.torque_names.is_empty() {
         bail!("no torques to plot");
     }
-    let (f0, f1) = (k.frames[0] as f64 - 0.5, *k.frames.last().expect("non-empty") as f64 + 0.5);
+    let (f0, f1) = (
+        k.frames[0] as f64 - 0.5,
+        *k.frames.last().expect("non-empty") as f64 + 0.5,
+    );
     let tmax = k
         .torques
         .iter()
@@ -295,7 +310,10 @@ pub fn torques_svg(k: &crate::physics::Kinetics) -> Result<String> {
             let color = Palette99::pick(j).to_rgba();
             chart
                 .draw_series(LineSeries::new(
-                    k.frames.iter().zip(&k.torques).map(|(f, t)| (*f as f64, t[j])),
+                    k.frames
+                        .iter()
+                        .zip(&k.torques)
+                        .map(|(f, t)| (*f as f64, t[j])),
                     color.stroke_width(1),
                 ))
                 .map_err(|e| anyhow::anyhow!("plot: {e}"))?

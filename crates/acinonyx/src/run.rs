@@ -100,8 +100,7 @@ pub fn reconstruct(
             let dy = crate::physics::dynamics_for_physics(trial)?;
             let schedule = match &opts.contacts {
                 Some(p) => {
-                    let feet: Vec<String> =
-                        skeleton.feet.iter().map(|f| f.name.clone()).collect();
+                    let feet: Vec<String> = skeleton.feet.iter().map(|f| f.name.clone()).collect();
                     Some(acinonyx_physics::read_contacts(p, &feet, &input.frames)?)
                 }
                 None => None,
