@@ -218,7 +218,7 @@ fn monocular_physics_on_the_dev_trials_obeys_newton_and_beats_the_papers_physics
             v[0], v[1], v[2], s["eom_residual_rms_bw"], s["solve_seconds"], s["final_cost_per_term"]
         );
         compare_kinetics(&name, &out, trial, mass * 9.81);
-        if !(newton <= 0.15) {
+        if newton.is_nan() || newton > 0.15 {
             failures.push(format!("{name}: Newton RMS {newton} BW > 0.15"));
         }
         for (a, b) in mean.iter_mut().zip(v) {
@@ -231,7 +231,7 @@ fn monocular_physics_on_the_dev_trials_obeys_newton_and_beats_the_papers_physics
         mean[0], mean[1], mean[2]
     );
     for (k, name) in ["MPE", "MPJPE", "CVE"].iter().enumerate() {
-        if !(mean[k] < paper[k]) {
+        if mean[k].is_nan() || mean[k] >= paper[k] {
             failures.push(format!("mean {name} {} ≥ paper {}", mean[k], paper[k]));
         }
     }

@@ -127,13 +127,13 @@ fn foot_band_and_no_slip_match_finite_differences_where_active_and_not() {
     for _ in 0..6 {
         let w = window(&mut rng, p);
         let feet = dy.feet(&w[1], &vec![0.0; p]).unwrap();
-        for foot in 0..dy.n_feet() {
+        for (foot, state) in feet.iter().enumerate() {
             // Ground at the foot ± 5 cm or 30 cm: inside and outside the ±10 cm band.
             let off = if foot % 2 == 0 { 0.05 } else { 0.3 };
             let band = FootBandBlock {
                 dynamics: dy.clone(),
                 foot,
-                ground: feet[foot].position[2] - off,
+                ground: state.position[2] - off,
                 band: 0.10,
                 weight: 1e3,
             };

@@ -205,17 +205,16 @@ pub(crate) fn physics_stage(
         stance: vec![],
         contacts_json: schedule.contacts.to_json(),
     };
-    for f in 1..n - 1 {
+    for (f, &frame) in frames.iter().enumerate().take(n - 1).skip(1) {
         let (Some(t), Some(g)) = (&sol.torques[f], &sol.grf[f]) else {
             continue;
         };
         if t.iter().chain(g.iter().flatten()).any(|v| !v.is_finite()) {
             bail!(
-                "frame {}: a non-finite torque or force in the physics solution; nothing written",
-                frames[f]
+                "frame {frame}: a non-finite torque or force in the physics solution; nothing written"
             );
         }
-        k.frames.push(frames[f]);
+        k.frames.push(frame);
         k.torques.push(t.clone());
         k.grf.push(g.clone());
         k.stance
