@@ -129,26 +129,27 @@ pub fn parse_encoder_csv(path: &Path, bytes: &[u8]) -> Result<EncoderAngles> {
             }
         }
         let cell = r.fields[ac].trim();
-        let angle =
-            match cell.parse::<f64>() {
-                Ok(v) if v.is_finite() && v.abs() <= MAX_ENCODER_ANGLE_RAD => v,
-                Ok(v) if v.is_finite() => return Err(IoError::csv(
+        let angle = match cell.parse::<f64>() {
+            Ok(v) if v.is_finite() && v.abs() <= MAX_ENCODER_ANGLE_RAD => v,
+            Ok(v) if v.is_finite() => {
+                return Err(IoError::csv(
                     path,
                     line,
                     col(ac, "angle_rad"),
                     format!(
                         "angle {v} rad beyond ±π (expected the published encoder angle in radians)"
                     ),
-                )),
-                _ => {
-                    return Err(IoError::csv(
-                        path,
-                        line,
-                        col(ac, "angle_rad"),
-                        format!("expected a finite angle in radians, found `{cell}`"),
-                    ))
-                }
-            };
+                ))
+            }
+            _ => {
+                return Err(IoError::csv(
+                    path,
+                    line,
+                    col(ac, "angle_rad"),
+                    format!("expected a finite angle in radians, found `{cell}`"),
+                ))
+            }
+        };
         out.frames.push(frame);
         out.angles.push(angle);
         prev_line = line;

@@ -1,6 +1,7 @@
 //! Command-line hook for `acinonyx rig …` (the binary wires [`RigArgs`] as a subcommand and calls [`run`]).
 
 use crate::calibrate::{run_calibrate, CalibSettings};
+use crate::simulate::{run_simulate, SimulateSettings};
 use crate::sync::{report_lines, run_sync, SyncSettings, REPORT_FILE};
 use std::path::PathBuf;
 
@@ -49,6 +50,43 @@ pub enum RigCommand {
         /// Corner detection noise σ (px).
         #[arg(long, default_value_t = 0.5)]
         corner_sd_px: f64,
+    },
+    /// Simulate a rig recording into DIR: `calibration` (DIR/calibration/ for rig calibrate, the true mount
+    /// in DIR/truth/mount.json) or a track-sim scenario (cheetah-25ms-10m, human-5ms-6m, …): the closed
+    /// loop's logs with clock jitter and dropped frames in DIR/logs/, DIR/trial/metadata.json for rig
+    /// sync, the true angle of each video frame in DIR/truth/encoder/cam1.csv, the track-sim metrics in
+    /// DIR/summary.json.
+    Simulate {
+        /// `calibration` or a track-sim scenario name.
+        #[arg(long)]
+        scenario: String,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Tracker scenarios: controller.
+        #[arg(long, value_enum, default_value_t = acinonyx_tracksim::ControllerArg::Best)]
+        controller: acinonyx_tracksim::ControllerArg,
+        /// Tracker scenarios: mean detector latency (ms).
+        #[arg(long, default_value_t = 0.0)]
+        latency_ms: f64,
+        /// Tracker scenarios: detector miss probability.
+        #[arg(long, default_value_t = 0.0)]
+        miss_rate: f64,
+        /// Seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Calibration: distance of the motor axis behind the optical centre (mm).
+        #[arg(long, default_value_t = 50.0)]
+        lever_arm_mm: f64,
+        /// Tracker scenarios: full width of the uniform clock jitter on every log stamp (ms).
+        #[arg(long, default_value_t = 1.0)]
+        clock_jitter_ms: f64,
+        /// Tracker scenarios: probability that a frame is dropped.
+        #[arg(long, default_value_t = 0.01)]
+        drop_rate: f64,
+        /// track-sim's model options.
+        #[command(flatten)]
+        model: acinonyx_tracksim::ModelArgs,
     },
 }
 
@@ -113,6 +151,34 @@ pub fn run(args: &RigArgs) -> anyhow::Result<()> {
                 );
             }
             println!("mounts: {}", out.display());
+        }
+        RigCommand::Simulate {
+            scenario,
+            out,
+            controller,
+            latency_ms,
+            miss_rate,
+            seed,
+            lever_arm_mm,
+            clock_jitter_ms,
+            drop_rate,
+            model,
+        } => {
+            run_simulate(
+                out,
+                &SimulateSettings {
+                    scenario: scenario.clone(),
+                    controller: (*controller).into(),
+                    latency_ms: *latency_ms,
+                    miss_rate: *miss_rate,
+                    seed: *seed,
+                    lever_arm_mm: *lever_arm_mm,
+                    clock_jitter_ms: *clock_jitter_ms,
+                    drop_rate: *drop_rate,
+                    model: model.clone(),
+                },
+            )?;
+            println!("rig simulate {scenario}: {}", out.display());
         }
     }
     Ok(())
