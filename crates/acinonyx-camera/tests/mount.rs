@@ -1,5 +1,6 @@
 //! Cameras on a motor: the per-frame extrinsics of tracker-reference.md §9's chain, against a direct
 //! composition of the 4×4 transforms and the published no-lever-arm formula, and the sign of the angle.
+#![allow(clippy::needless_range_loop)] // index loops mirror the matrix formulas
 
 use acinonyx_camera::{
     published_angle, r_cm_from_angles, ry_passive, turn_camera_point, Camera, Extrinsics,

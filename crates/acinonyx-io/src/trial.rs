@@ -742,11 +742,10 @@ pub fn load_trial(dir: impl AsRef<Path>, opts: &TrialOptions) -> Result<Trial> {
 
 /// The rig files of a trial (docs/rig-format.md): `encoder/<camera>.csv` for each camera on a motor and
 /// the optional `encoder/mount.json`. A CSV file or a mount named after no camera of the trial is an error.
-fn read_rig_files(
-    dir: &Path,
-    cameras: &[String],
-    known: &[&str],
-) -> Result<(Vec<Option<EncoderAngles>>, BTreeMap<String, MountSpec>)> {
+/// Each camera's encoder angles (if on a motor) and the mounts by camera name.
+type RigFiles = (Vec<Option<EncoderAngles>>, BTreeMap<String, MountSpec>);
+
+fn read_rig_files(dir: &Path, cameras: &[String], known: &[&str]) -> Result<RigFiles> {
     let enc = dir.join("encoder");
     if !enc.is_dir() {
         if enc.exists() {

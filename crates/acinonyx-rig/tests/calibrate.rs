@@ -87,8 +87,8 @@ fn recovers_a_known_mount() {
     assert!(r.rms_px < 1.0, "{}", r.rms_px);
     // The standard deviations are those of the errors' size: none zero, none far too small.
     assert!(r.sd.alpha_deg > 0.0 && a_err.abs() < 5.0 * r.sd.alpha_deg);
-    for k in 0..3 {
-        assert!(r.sd.c_cm_mm[k] > 0.0 && c_err[k].abs() < 5.0 * r.sd.c_cm_mm[k] + 0.01);
+    for (e, sd) in c_err.iter().zip(&r.sd.c_cm_mm) {
+        assert!(*sd > 0.0 && e.abs() < 5.0 * sd + 0.01, "{e} vs sd {sd}");
     }
     // The file is what reconstruct reads.
     let read = acinonyx_io::read_mounts(&out).unwrap();
