@@ -26,9 +26,9 @@ pub struct PhysicsOptions {
     pub newton_weight: f64,
     /// Weight of Σ τ², τ in body weights (the paper: 1).
     pub torque_weight: f64,
-    /// Weight of the marker smoothness Σ‖fps²Δ²p‖² times fps² (the paper: 0.1, i.e. 0.1·fps⁻²; ours 3:
-    /// on the four dev trials, monocular, mean MPJPE 75.8 mm at 0.1, 68.7 at 1, 67.2 at 3, see
-    /// BENCHMARKS.md).
+    /// Weight of the marker smoothness Σ‖fps²Δ²p‖² times fps² (the paper's 0.1, i.e. 0.1·fps⁻²; on the
+    /// four dev trials a larger weight gives a lower MPJPE, BENCHMARKS.md, but no benchmark beyond them
+    /// backs another value yet).
     pub smoothness_weight: f64,
     /// Weight of the GMM pose prior (the paper: 1); 0 leaves it out.
     pub pose_weight: f64,
@@ -62,7 +62,7 @@ impl Default for PhysicsOptions {
             eom_weight: 1e4,
             newton_weight: 1e4,
             torque_weight: 1.0,
-            smoothness_weight: 3.0,
+            smoothness_weight: 0.1,
             pose_weight: 1.0,
             mu: 0.8,
             fz_max: 5.0,
@@ -75,7 +75,7 @@ impl Default for PhysicsOptions {
             side_slip: None,
             stencil: Stencil::Central,
             solver: SolverOptions {
-                max_iterations: 30,
+                max_iterations: acinonyx_fte::DEFAULT_MAX_ITERATIONS,
                 function_tolerance: 1e-7,
                 ..Default::default()
             },
