@@ -109,8 +109,8 @@ pub fn measurement_scale(input: &Input, q: &[Vec<f64>], threshold: f64) -> Resul
 /// robust σ: the outliers the loss rejects carry no information), `p` every coordinate of every frame
 /// (the motion model and priors tie them together, so this is an upper bound on the effective number;
 /// measured on synthetic trials it calibrates the 95 % ellipsoids, BENCHMARKS.md). With one camera,
-/// 2 residuals per marker for 20–24 markers against 25–28 coordinates per frame, the factor is ≈ 2.5–3;
-/// with three cameras ≈ 1.3. Capped at 10 where the residuals barely outnumber the unknowns.
+/// 2 residuals per marker for 20–24 markers against 25–28 coordinates per frame, the factor is ≈ 2.4–2.7;
+/// with three cameras ≈ 1.25. Capped at 10 where the residuals barely outnumber the unknowns.
 fn residual_dof_factor(input: &Input, q: &[Vec<f64>], threshold: f64, s: f64) -> f64 {
     let sk = &input.skeleton;
     let mut n = 0usize;

@@ -61,10 +61,7 @@ pub struct PriorTrainArgs {
 /// `data` without the segments named in `exclude` (a segment and the pieces `NAME#2`, `NAME#3`, … a
 /// frame gap split it into). A name that matches no segment is an error naming the data and listing
 /// the segments.
-pub fn exclude_segments(
-    mut data: Dataset,
-    exclude: &[String],
-) -> anyhow::Result<Dataset> {
+pub fn exclude_segments(mut data: Dataset, exclude: &[String]) -> anyhow::Result<Dataset> {
     let base = |name: &str| name.split('#').next().unwrap_or(name).to_string();
     for e in exclude {
         if !data.segments.iter().any(|s| base(&s.name) == *e) {
@@ -287,7 +284,10 @@ mod tests {
         let e = exclude_segments(data.clone(), &["nope".into()])
             .unwrap_err()
             .to_string();
-        assert!(e.contains("no segment named `nope`") && e.contains(&names[0]), "{e}");
+        assert!(
+            e.contains("no segment named `nope`") && e.contains(&names[0]),
+            "{e}"
+        );
         let e = exclude_segments(data, &names).unwrap_err().to_string();
         assert!(e.contains("leaves no segment"), "{e}");
     }

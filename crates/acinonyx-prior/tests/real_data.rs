@@ -318,7 +318,11 @@ fn ols_w4_matches_reference() {
 #[ignore = "real data: needs ../shared/data"]
 fn exclude_segment_removes_exactly_that_segment() {
     let full = dataset();
-    assert_eq!(full.segments.len(), 15, "15 segments, delimited by the `segment` column");
+    assert_eq!(
+        full.segments.len(),
+        15,
+        "15 segments, delimited by the `segment` column"
+    );
     for k in ["0", "9", "14"] {
         let kept = acinonyx_prior::cli::exclude_segments(full.clone(), &[k.to_string()]).unwrap();
         let removed: Vec<_> = full.segments.iter().filter(|s| s.name == k).collect();
@@ -327,7 +331,12 @@ fn exclude_segment_removes_exactly_that_segment() {
         assert!(kept.segments.iter().all(|s| s.name != k));
         assert_eq!(kept.n_frames(), full.n_frames() - removed[0].frames.len());
         // Every other segment is untouched.
-        let others: Vec<_> = full.segments.iter().filter(|s| s.name != k).cloned().collect();
+        let others: Vec<_> = full
+            .segments
+            .iter()
+            .filter(|s| s.name != k)
+            .cloned()
+            .collect();
         assert_eq!(kept.segments, others);
     }
 }

@@ -145,7 +145,10 @@ pub fn train_without(data: &Path, k: &str, out: &Path) -> Result<()> {
 }
 
 /// Segment `k` of a pose dataset (its longest piece) in cheetah-24 coordinates.
-pub fn segment_states(data: &acinonyx_prior::Dataset, k: &str) -> Result<(Vec<i64>, Vec<Vec<f64>>)> {
+pub fn segment_states(
+    data: &acinonyx_prior::Dataset,
+    k: &str,
+) -> Result<(Vec<i64>, Vec<Vec<f64>>)> {
     let seg = data
         .segments
         .iter()
@@ -276,7 +279,11 @@ pub fn run_benchmark(o: &BenchOptions) -> Result<Vec<RunResult>> {
         Some(s) => {
             for k in s {
                 if !all.contains(k) {
-                    bail!("--segments: {} has no segment `{k}` (its segments: {})", o.data.display(), all.join(", "));
+                    bail!(
+                        "--segments: {} has no segment `{k}` (its segments: {})",
+                        o.data.display(),
+                        all.join(", ")
+                    );
                 }
             }
             s.clone()
@@ -294,7 +301,8 @@ pub fn run_benchmark(o: &BenchOptions) -> Result<Vec<RunResult>> {
         .find(|c| c.name == want)
         .with_context(|| format!("{}: no camera `{want}`", o.trial.display()))?
         .clone();
-    std::fs::create_dir_all(&o.out).with_context(|| format!("{}: cannot create", o.out.display()))?;
+    std::fs::create_dir_all(&o.out)
+        .with_context(|| format!("{}: cannot create", o.out.display()))?;
     let jsonl = o.out.join("results.jsonl");
     let mut results: Vec<RunResult> = vec![];
     if o.resume && jsonl.is_file() {
@@ -317,7 +325,10 @@ pub fn run_benchmark(o: &BenchOptions) -> Result<Vec<RunResult>> {
         .with_context(|| format!("{}: cannot open", jsonl.display()))?;
     let skeleton = acinonyx_model::skeleton_named("cheetah-24", Some(&o.animal))?;
     let started = Instant::now();
-    for (si, k) in segments.iter().enumerate() {
+    for k in &segments {
+        // The noise streams follow the segment's place in the dataset, so a subset of segments
+        // reproduces the full run's trials.
+        let si = all.iter().position(|s| s == k).expect("checked above");
         let prior_path = o.out.join("priors").join(format!("without-{k}.json"));
         let needs_prior = o.geometries.iter().any(|g| {
             configs(o.converged_iterations)
@@ -327,7 +338,10 @@ pub fn run_benchmark(o: &BenchOptions) -> Result<Vec<RunResult>> {
         if needs_prior && !(o.resume && prior_path.is_file()) {
             let t = Instant::now();
             train_without(&o.data, k, &prior_path)?;
-            eprintln!("segment {k}: prior trained on the others in {:.1} s", t.elapsed().as_secs_f64());
+            eprintln!(
+                "segment {k}: prior trained on the others in {:.1} s",
+                t.elapsed().as_secs_f64()
+            );
         }
         let (mut frames, mut states) = segment_states(&data, k)?;
         if let Some(m) = o.max_frames.filter(|&m| m < frames.len()) {
@@ -337,7 +351,9 @@ pub fn run_benchmark(o: &BenchOptions) -> Result<Vec<RunResult>> {
         }
         let truth: Vec<Vec<[f64; 3]>> = states.iter().map(|q| skeleton.markers(q)).collect();
         let cent = centroids(&truth);
-        let ground = o.ground.unwrap_or_else(|| crate::trial::lowest_marker(&truth));
+        let ground = o
+            .ground
+            .unwrap_or_else(|| crate::trial::lowest_marker(&truth));
         let mut jobs: Vec<(String, String, Vec<SynthCamera>, bool)> = vec![];
         for g in &o.geometries {
             jobs.push((
@@ -379,8 +395,7 @@ pub fn run_benchmark(o: &BenchOptions) -> Result<Vec<RunResult>> {
             let trial_dir = o.out.join("trials").join(format!("seg{k}")).join(label);
             let sopts = SynthOptions {
                 noise: o.noise.clone(),
-                seed: crate::noise::stream_rng(o.seed, &[si as u64, gi as u64])
-                    .next_u64_value(),
+                seed: crate::noise::stream_rng(o.seed, &[si as u64, gi as u64]).next_u64_value(),
                 fps: meta.fps.unwrap_or(120.0),
                 skeleton_name: "cheetah-24".into(),
                 animal: Some(o.animal.clone()),
@@ -421,7 +436,12 @@ pub fn run_benchmark(o: &BenchOptions) -> Result<Vec<RunResult>> {
                 if done.contains(&(k.clone(), label.clone(), name.to_string())) {
                     continue;
                 }
-                let out = o.out.join("runs").join(format!("seg{k}")).join(label).join(name);
+                let out = o
+                    .out
+                    .join("runs")
+                    .join(format!("seg{k}"))
+                    .join(label)
+                    .join(name);
                 let res = run_one(
                     &trial_dir,
                     &synth,
@@ -488,7 +508,10 @@ pub fn markdown(results: &[RunResult]) -> String {
             groups.entry((1, r.direction.clone())).or_default().push(r);
         }
         if r.config != "multiview" {
-            groups.entry((2, "overall (monocular)".into())).or_default().push(r);
+            groups
+                .entry((2, "overall (monocular)".into()))
+                .or_default()
+                .push(r);
         }
     }
     let f = |v: Option<f64>, d: usize| v.map_or("–".to_string(), |v| format!("{v:.d$}"));
@@ -505,9 +528,9 @@ pub fn markdown(results: &[RunResult]) -> String {
             let (mpjpe, _) = mean(ok.iter().map(|r| r.mpjpe_mm));
             let (cve, _) = mean(ok.iter().map(|r| r.cve_mps));
             let stops = ok.iter().filter(|r| r.stop == "max_iterations").count();
-            let (inside, total) = ok
-                .iter()
-                .fold((0, 0), |(a, b), r| (a + r.coverage.inside, b + r.coverage.n));
+            let (inside, total) = ok.iter().fold((0, 0), |(a, b), r| {
+                (a + r.coverage.inside, b + r.coverage.n)
+            });
             let cov = (total > 0).then(|| inside as f64 / total as f64);
             s.push_str(&format!(
                 "| {name} | {c} | {n} | {} | {} | {} | {stops}/{} | {} | {} |\n",
@@ -522,14 +545,20 @@ pub fn markdown(results: &[RunResult]) -> String {
     }
     // Converged against default.
     let mut pairs = vec![];
-    for (a, b) in [("prior", "prior-converged"), ("no-prior", "no-prior-converged")] {
+    for (a, b) in [
+        ("prior", "prior-converged"),
+        ("no-prior", "no-prior-converged"),
+    ] {
         let by: BTreeMap<(String, String), &RunResult> = results
             .iter()
             .filter(|r| r.config == b && r.error.is_none())
             .map(|r| ((r.segment.clone(), r.geometry.clone()), r))
             .collect();
         let mut d = vec![];
-        for r in results.iter().filter(|r| r.config == a && r.error.is_none()) {
+        for r in results
+            .iter()
+            .filter(|r| r.config == a && r.error.is_none())
+        {
             if let Some(c) = by.get(&(r.segment.clone(), r.geometry.clone())) {
                 if let (Some(x), Some(y)) = (r.mpe_mm, c.mpe_mm) {
                     d.push((y - x) / x);

@@ -266,7 +266,11 @@ fn synth(a: &SynthArgs) -> Result<()> {
                 format!(
                     "--cameras: {} has no camera `{name}` (its cameras: {})",
                     trial.display(),
-                    all_cams.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(", ")
+                    all_cams
+                        .iter()
+                        .map(|c| c.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
                 )
             })
     };

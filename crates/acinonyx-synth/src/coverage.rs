@@ -126,7 +126,10 @@ mod tests {
         assert!((cov.scale_for_95 - 1.0).abs() < 0.05, "{cov:?}");
         // Errors twice as large: the covariance would need ×4.
         let cov4 = coverage(m2.iter().map(|v| 4.0 * v).collect());
-        assert!((cov4.scale_for_95 - 4.0).abs() < 0.2 && cov4.fraction < 0.6, "{cov4:?}");
+        assert!(
+            (cov4.scale_for_95 - 4.0).abs() < 0.2 && cov4.fraction < 0.6,
+            "{cov4:?}"
+        );
         assert_eq!(mahalanobis2(&[0.0; 6], [1.0, 0.0, 0.0]), None);
     }
 }

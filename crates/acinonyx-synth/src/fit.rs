@@ -61,7 +61,9 @@ pub fn trial_residuals(dir: &Path, reference: &Path) -> Result<TrialResiduals> {
                     continue;
                 };
                 let o = cam.centre();
-                depths.push(((x[0] - o[0]).powi(2) + (x[1] - o[1]).powi(2) + (x[2] - o[2]).powi(2)).sqrt());
+                depths.push(
+                    ((x[0] - o[0]).powi(2) + (x[1] - o[1]).powi(2) + (x[2] - o[2]).powi(2)).sqrt(),
+                );
                 let p = det
                     .get(*f, name)
                     .filter(|p| p.x.is_finite() && p.y.is_finite());
@@ -102,7 +104,10 @@ pub fn fit_mixture(e: &[[f64; 2]]) -> Result<(f64, f64, f64, Vec<f64>)> {
             w1 += *g;
             s1 += *g * r;
         }
-        let (sc_new, so_new) = ((s0 / (2.0 * w0)).sqrt(), (s1 / (2.0 * w1.max(1e-12))).sqrt());
+        let (sc_new, so_new) = (
+            (s0 / (2.0 * w0)).sqrt(),
+            (s1 / (2.0 * w1.max(1e-12))).sqrt(),
+        );
         let rate_new = (w1 / e.len() as f64).clamp(1e-6, 0.5);
         let done = (sc_new - sc).abs() < 1e-9 * sc && (rate_new - rate).abs() < 1e-9;
         sc = sc_new.max(1e-3);
@@ -184,10 +189,9 @@ pub fn fit_trials(trials: &[impl AsRef<Path>], reference_rel: &Path) -> Result<N
             t.display(),
             r.median_depth_m
         ));
-        names.push(
-            t.file_name()
-                .map_or(t.display().to_string(), |n| n.to_string_lossy().into_owned()),
-        );
+        names.push(t.file_name().map_or(t.display().to_string(), |n| {
+            n.to_string_lossy().into_owned()
+        }));
         for (m, tr) in r.tracks {
             by_marker.entry(m).or_default().extend(tr);
         }
@@ -298,7 +302,10 @@ mod tests {
             .map(|_| corrupt_track(&g, &vec![Some([0.0, 0.0]); 100], &mut rng))
             .collect();
         let f = fit_marker(&tracks).unwrap();
-        assert!((f.sigma_px - 6.0).abs() < 0.3 && f.outlier_rate < 0.02, "{f:?}");
+        assert!(
+            (f.sigma_px - 6.0).abs() < 0.3 && f.outlier_rate < 0.02,
+            "{f:?}"
+        );
         assert!(fit_mixture(&[[0.0, 1.0]; 3]).is_err());
     }
 }

@@ -139,8 +139,11 @@ impl NoiseModel {
 
     /// The compiled-in model fitted to the development trials.
     pub fn builtin() -> Self {
-        Self::parse(Path::new("<built-in noise-default.json>"), DEFAULT_NOISE_JSON)
-            .expect("the compiled-in noise model is valid")
+        Self::parse(
+            Path::new("<built-in noise-default.json>"),
+            DEFAULT_NOISE_JSON,
+        )
+        .expect("the compiled-in noise model is valid")
     }
 
     /// Reads a noise file.

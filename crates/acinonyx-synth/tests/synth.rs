@@ -131,7 +131,14 @@ fn zero_noise_round_trip_recovers_the_truth() {
             geometry(Direction::Towards, 8.0, 2.0),
         ],
     );
-    let s = synthesise(&sk, &frames, &states, &cams, &options(NoiseModel::zero(), 1)).unwrap();
+    let s = synthesise(
+        &sk,
+        &frames,
+        &states,
+        &cams,
+        &options(NoiseModel::zero(), 1),
+    )
+    .unwrap();
     assert_eq!(s.n_missing, 0);
     assert_eq!(s.frames.len(), 40, "all frames in view");
     let trial = dir.path().join("trial");
@@ -177,7 +184,11 @@ fn zero_noise_round_trip_recovers_the_truth() {
     // left is the constant-acceleration model's pull on a 2.5 Hz gallop (≈ 3 mm).
     println!("{:?}", rep.metrics);
     assert_eq!((rep.metrics.n_frames, rep.metrics.n_markers), (40, 20));
-    assert!(rep.metrics.mpe_mm.unwrap() < 5.0, "{:?}", rep.metrics.mpe_mm);
+    assert!(
+        rep.metrics.mpe_mm.unwrap() < 5.0,
+        "{:?}",
+        rep.metrics.mpe_mm
+    );
 }
 
 #[test]
@@ -210,8 +221,14 @@ fn coverage_of(
     let mut m2 = vec![];
     for seed in seeds {
         let dir = tempfile::tempdir().unwrap();
-        let s = synthesise(&sk, &frames, &states, cams, &options(NoiseModel::builtin(), seed))
-            .unwrap();
+        let s = synthesise(
+            &sk,
+            &frames,
+            &states,
+            cams,
+            &options(NoiseModel::builtin(), seed),
+        )
+        .unwrap();
         let trial = dir.path().join("trial");
         s.write(&trial).unwrap();
         let rec = reconstruct(&trial, &dir.path().join("rec"), opts);
@@ -264,8 +281,8 @@ fn monocular_uncertainty_is_calibrated() {
 #[ignore = "real data: ACINONYX_DATA"]
 fn noise_fit_on_the_dev_trials_is_sane() {
     let trials = acinonyx_eval::testset_trials(&data_dir().join("testset")).unwrap();
-    let m = acinonyx_synth::fit::fit_trials(&trials, Path::new("reference/gt_multiview.json"))
-        .unwrap();
+    let m =
+        acinonyx_synth::fit::fit_trials(&trials, Path::new("reference/gt_multiview.json")).unwrap();
     print!("{}", acinonyx_synth::fit::markdown_table(&m));
     assert_eq!(m.markers.len(), 24);
     let d = &m.default;
@@ -276,7 +293,10 @@ fn noise_fit_on_the_dev_trials_is_sane() {
     assert!(d.missing_rate < 0.05, "{d:?}");
     // The shipped default is this fit.
     let shipped = NoiseModel::builtin();
-    assert_eq!(shipped.default, m.default, "regenerate noise-default.json with synth fit-noise");
+    assert_eq!(
+        shipped.default, m.default,
+        "regenerate noise-default.json with synth fit-noise"
+    );
 }
 
 #[test]
