@@ -35,7 +35,7 @@ enum Command {
     /// Run the tracker results table over scenarios × controllers × latency × miss rate.
     TrackSweep(acinonyx_tracksim::TrackSweepArgs),
     /// Synthetic trials with known truth, the noise model fitted to real detections, the generalisation benchmark.
-    Synth(acinonyx_synth::SynthCommand),
+    Synth(Box<acinonyx_synth::SynthCommand>),
     /// Train data-driven priors (GMM pose prior, linear motion prior).
     Prior {
         #[command(subcommand)]

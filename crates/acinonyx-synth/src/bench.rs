@@ -165,7 +165,6 @@ pub fn segment_states(
 
 fn run_one(
     trial: &Path,
-    truth: &crate::trial::SynthTrial,
     out: &Path,
     prior: Option<&Path>,
     max_iterations: Option<usize>,
@@ -180,20 +179,30 @@ fn run_one(
     let rec = acinonyx::reconstruct(&loaded, &opts, &mut |_| {})?;
     let secs = t0.elapsed().as_secs_f64();
     rec.write(out, false)?;
-    let _ = truth;
     Ok((rec, secs))
 }
 
+/// Which run a result belongs to: segment, geometry label, direction, configuration.
+struct RunKey<'a> {
+    segment: &'a str,
+    geometry: &'a str,
+    direction: &'a str,
+    config: &'a str,
+}
+
 fn score(
-    segment: &str,
-    geometry: &str,
-    direction: &str,
-    config: &str,
+    key: RunKey,
     trial_dir: &Path,
     synth: &crate::trial::SynthTrial,
     out: &Path,
     result: Result<(acinonyx::Reconstruction, f64)>,
 ) -> RunResult {
+    let RunKey {
+        segment,
+        geometry,
+        direction,
+        config,
+    } = key;
     let mut r = RunResult {
         segment: segment.into(),
         geometry: geometry.into(),
@@ -444,12 +453,17 @@ pub fn run_benchmark(o: &BenchOptions) -> Result<Vec<RunResult>> {
                     .join(name);
                 let res = run_one(
                     &trial_dir,
-                    &synth,
                     &out,
                     with_prior.then_some(prior_path.as_path()),
                     iters,
                 );
-                let r = score(k, label, direction, name, &trial_dir, &synth, &out, res);
+                let key = RunKey {
+                    segment: k,
+                    geometry: label,
+                    direction,
+                    config: name,
+                };
+                let r = score(key, &trial_dir, &synth, &out, res);
                 eprintln!(
                     "[{:>5.0} s] segment {k} {label} {name}: {} frames, {} it ({}), MPE {} MPJPE {} CVE {} coverage {:.3}{}",
                     started.elapsed().as_secs_f64(),

@@ -27,18 +27,18 @@ pub struct Coverage {
 pub fn mahalanobis2(c: &[f64; 6], d: [f64; 3]) -> Option<f64> {
     // Cholesky of the 3 × 3.
     let l00 = c[0].sqrt();
-    if !(l00 > 0.0) {
+    if l00.is_nan() || l00 <= 0.0 {
         return None;
     }
     let l10 = c[1] / l00;
     let l20 = c[2] / l00;
     let l11 = (c[3] - l10 * l10).sqrt();
-    if !(l11 > 0.0) {
+    if l11.is_nan() || l11 <= 0.0 {
         return None;
     }
     let l21 = (c[4] - l20 * l10) / l11;
     let l22 = (c[5] - l20 * l20 - l21 * l21).sqrt();
-    if !(l22 > 0.0) {
+    if l22.is_nan() || l22 <= 0.0 {
         return None;
     }
     let y0 = d[0] / l00;

@@ -6,7 +6,8 @@
 //!
 //! The trial is cut to the longest run of consecutive frames in which at least one camera sees
 //! [`SynthOptions::min_in_view`] of the markers (a camera close to a long run sees only part of it);
-//! points outside the image or more than [`MAX_OFF_AXIS_DEG`] off the optical axis are missing.
+//! points outside the image or more than [`MAX_OFF_AXIS_DEG`] off the optical axis are missing, and so
+//! is a point the noise throws outside the image.
 
 use crate::noise::{corrupt_track, stream_rng, NoiseModel};
 use acinonyx_camera::{Camera, ModelHint};
@@ -229,7 +230,15 @@ pub fn synthesise(
         for (l, name) in names.iter().enumerate() {
             let exact: Vec<Option<[f64; 2]>> = truth.iter().map(|row| view(m, e, row[l])).collect();
             let mut rng = stream_rng(opts.seed, &[c as u64, l as u64]);
-            let noisy = corrupt_track(opts.noise.marker(name), &exact, &mut rng);
+            // A point the noise throws outside the image is missing (no detector reports it).
+            let [w, h] = cam.resolution;
+            let inside =
+                |p: &[f64; 2]| p[0] >= 0.0 && p[1] >= 0.0 && p[0] < w as f64 && p[1] < h as f64;
+            let noisy: Vec<Option<[f64; 2]>> =
+                corrupt_track(opts.noise.marker(name), &exact, &mut rng)
+                    .into_iter()
+                    .map(|p| p.filter(inside))
+                    .collect();
             n_in_view += exact.iter().filter(|p| p.is_some()).count();
             n_missing += exact
                 .iter()
@@ -403,7 +412,7 @@ fn solve3(a: [[f64; 3]; 3], b: [f64; 3]) -> Option<[f64; 3]> {
     };
     let d = det(&a);
     let tr = a[0][0] + a[1][1] + a[2][2];
-    if !(d.abs() > 1e-6 * tr.powi(3)) {
+    if d.is_nan() || d.abs() <= 1e-6 * tr.powi(3) {
         return None;
     }
     Some(std::array::from_fn(|k| {
