@@ -44,7 +44,7 @@ enum Command {
     /// Rotating-camera rig: synchronise its logs into a trial, calibrate the camera-on-motor mounts.
     Rig(acinonyx_rig::cli::RigArgs),
     /// Synthetic trials with known truth, the noise model fitted to real detections, the generalisation benchmark.
-    Synth(acinonyx_synth::SynthCommand),
+    Synth(Box<acinonyx_synth::SynthCommand>),
     /// Train data-driven priors (GMM pose prior, linear motion prior).
     Prior {
         #[command(subcommand)]
