@@ -240,6 +240,8 @@ pub fn run(a: &DemoArgs) -> Result<()> {
             no_pose_prior: false,
             no_motion_prior: false,
             no_plots: false,
+            export: vec![],
+            export_units: None,
         };
         let rec = reconstruct(&args)?;
         let est = acinonyx_eval::read_positions_csv(&a.out.join(tag).join("positions.csv"))?;

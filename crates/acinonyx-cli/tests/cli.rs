@@ -236,10 +236,24 @@ fn reconstruct_demo_trial_writes_finite_results() {
     ]);
     let (_, stderr) = text(&o);
     assert!(o.status.success(), "{stderr}");
-    for f in ["positions.csv", "states.csv", "summary.json"] {
+    for f in [
+        "positions.csv",
+        "states.csv",
+        "summary.json",
+        "uncertainty.csv",
+        "reprojection.csv",
+        "scene.json",
+    ] {
         assert!(out.join(f).is_file(), "{f} missing");
         assert_no_nan(&out.join(f));
     }
+    // The page's data is JSON, which has no NaN or infinity: it parses.
+    let page = std::fs::read_to_string(out.join("report.html")).unwrap();
+    let tag = "<script id=\"data\" type=\"application/json\">";
+    let start = page.find(tag).expect("report.html holds its data") + tag.len();
+    let end = start + page[start..].find("</script>").unwrap();
+    let data: serde_json::Value = serde_json::from_str(&page[start..end]).unwrap();
+    assert_eq!(data["frames"].as_array().unwrap().len(), 40);
     let positions = std::fs::read_to_string(out.join("positions.csv")).unwrap();
     assert_eq!(positions.lines().next().unwrap(), "frame,marker,x,y,z");
     assert_eq!(
@@ -269,6 +283,84 @@ fn reconstruct_demo_trial_writes_finite_results() {
         "{}",
         summary["reprojection_px"]
     );
+}
+
+#[test]
+fn reconstruct_exports_and_report_redo_what_the_run_wrote() {
+    let out = scratch("exports");
+    let o = acinonyx(&[
+        "reconstruct",
+        &trial_dir(),
+        "--out",
+        out.to_str().unwrap(),
+        "--no-plots",
+        "--export",
+        "trc,c3d,npy,anipose-csv",
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    for f in [
+        "positions.trc",
+        "positions.c3d",
+        "positions.npy",
+        "pose-3d.csv",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    // `acinonyx export` from the folder gives the same file as `--export` did.
+    let trc = out.join("again.trc");
+    let o = acinonyx(&[
+        "export",
+        out.to_str().unwrap(),
+        "--format",
+        "trc",
+        "--out",
+        trc.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    assert_eq!(
+        std::fs::read(&trc).unwrap(),
+        std::fs::read(out.join("positions.trc")).unwrap()
+    );
+    // `acinonyx report` rewrites the page from the folder's files: the same page.
+    let page = std::fs::read(out.join("report.html")).unwrap();
+    std::fs::remove_file(out.join("report.html")).unwrap();
+    let o = acinonyx(&["report", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    assert_eq!(
+        std::fs::read(out.join("report.html")).unwrap(),
+        page,
+        "report.html from the folder differs from the run's"
+    );
+    // A run without --export removes the earlier run's exports.
+    let o = acinonyx(&[
+        "reconstruct",
+        &trial_dir(),
+        "--out",
+        out.to_str().unwrap(),
+        "--no-plots",
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    assert!(!out.join("positions.c3d").exists());
+    assert!(
+        out.join("again.trc").exists(),
+        "a user's file is left alone"
+    );
+    // Bad input names the file.
+    std::fs::write(
+        out.join("positions.csv"),
+        "frame,marker,x,y,z\n1,nose,abc,0,0\n",
+    )
+    .unwrap();
+    let e = fails(&[
+        "export",
+        out.to_str().unwrap(),
+        "--format",
+        "npy",
+        "--out",
+        out.join("x.npy").to_str().unwrap(),
+    ]);
+    assert!(e.contains("positions.csv") && e.contains("line 2"), "{e}");
+    assert!(!out.join("x.npy").exists());
 }
 
 #[test]

@@ -83,7 +83,10 @@ impl Writer {
 
 fn check_text(what: &str, s: &str) -> Result<()> {
     if !s.is_ascii() || s.len() > 255 || s.bytes().any(|b| b.is_ascii_control()) {
-        bail!("{what} `{}`: C3D text must be printable ASCII of at most 255 characters", s.escape_debug());
+        bail!(
+            "{what} `{}`: C3D text must be printable ASCII of at most 255 characters",
+            s.escape_debug()
+        );
     }
     Ok(())
 }
@@ -91,7 +94,10 @@ fn check_text(what: &str, s: &str) -> Result<()> {
 /// The C3D bytes of `r`.
 pub fn c3d(r: &Results, units: Units) -> Result<Vec<u8>> {
     let Some(fps) = r.fps.filter(|f| f.is_finite() && *f > 0.0) else {
-        bail!("{}: summary.json has no frame rate (`fps`); C3D needs one", r.name);
+        bail!(
+            "{}: summary.json has no frame rate (`fps`); C3D needs one",
+            r.name
+        );
     };
     let (nf, nm) = (r.frames.len(), r.markers.len());
     if nm > 255 {
@@ -116,17 +122,40 @@ pub fn c3d(r: &Results, units: Units) -> Result<Vec<u8>> {
     // Parameter section: the 4-byte section header, then groups and parameters. DATA_START is
     // known once the section's length is: it does not depend on the value written.
     let params = |data_start: i16| -> Vec<u8> {
-        let mut w = Writer { bytes: vec![1, 0x50, 0, INTEL], last_offset: None };
+        let mut w = Writer {
+            bytes: vec![1, 0x50, 0, INTEL],
+            last_offset: None,
+        };
         w.group("POINT", 1, "3-D point parameters");
         w.group("ANALOG", 2, "Analog data parameters");
         w.param(1, "USED", Data::I16(nm as i16), "Number of 3-D points");
         w.param(1, "SCALE", Data::F32(-1.0), "Negative: float data");
         w.param(1, "RATE", Data::F32(fps as f32), "Frame rate (Hz)");
-        w.param(1, "DATA_START", Data::I16(data_start), "First block of the data");
+        w.param(
+            1,
+            "DATA_START",
+            Data::I16(data_start),
+            "First block of the data",
+        );
         w.param(1, "FRAMES", Data::I16(nf as i16), "Number of frames");
-        w.param(1, "LABELS", Data::Chars(r.markers.clone(), true), "Marker names");
-        w.param(1, "DESCRIPTIONS", Data::Chars(r.markers.clone(), true), "Marker names");
-        w.param(1, "UNITS", Data::Chars(vec![units.symbol().into()], false), "Length unit");
+        w.param(
+            1,
+            "LABELS",
+            Data::Chars(r.markers.clone(), true),
+            "Marker names",
+        );
+        w.param(
+            1,
+            "DESCRIPTIONS",
+            Data::Chars(r.markers.clone(), true),
+            "Marker names",
+        );
+        w.param(
+            1,
+            "UNITS",
+            Data::Chars(vec![units.symbol().into()], false),
+            "Length unit",
+        );
         w.param(2, "USED", Data::I16(0), "Number of analog channels");
         w.param(2, "RATE", Data::F32(fps as f32), "Analog rate (Hz)");
         // The last record's offset stays 0: the end of the section.
@@ -143,7 +172,8 @@ pub fn c3d(r: &Results, units: Units) -> Result<Vec<u8>> {
     let params = params(data_start as i16);
 
     let mut header = vec![0u8; BLOCK];
-    let mut put16 = |word: usize, v: u16| header[2 * (word - 1)..2 * word].copy_from_slice(&v.to_le_bytes());
+    let mut put16 =
+        |word: usize, v: u16| header[2 * (word - 1)..2 * word].copy_from_slice(&v.to_le_bytes());
     put16(1, 2 | (0x50 << 8));
     put16(2, nm as u16);
     put16(3, 0);
@@ -167,7 +197,10 @@ pub fn c3d(r: &Results, units: Units) -> Result<Vec<u8>> {
     for (fi, row) in r.positions.iter().enumerate() {
         for (m, p) in row.iter().enumerate() {
             let (xyz, word) = match p {
-                Some(p) => (p.map(|v| (v * s) as f32), f32::from(cams[fi * nm + m]) * 256.0),
+                Some(p) => (
+                    p.map(|v| (v * s) as f32),
+                    f32::from(cams[fi * nm + m]) * 256.0,
+                ),
                 None => ([0.0; 3], -1.0),
             };
             for v in xyz.iter().chain([&word]) {

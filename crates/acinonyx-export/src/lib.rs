@@ -87,7 +87,10 @@ impl Units {
 /// `results` in `format` and `units`, rendered in memory.
 pub fn export(results: &Results, format: Format, units: Units) -> Result<Vec<u8>> {
     if results.frames.is_empty() || results.markers.is_empty() {
-        anyhow::bail!("{}: nothing to export (no frames or no markers)", results.name);
+        anyhow::bail!(
+            "{}: nothing to export (no frames or no markers)",
+            results.name
+        );
     }
     match format {
         Format::Trc => trc::trc(results, units).map(String::into_bytes),
@@ -110,7 +113,8 @@ pub fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => ".".into(),
     };
-    std::fs::create_dir_all(&parent).with_context(|| format!("{}: cannot create", parent.display()))?;
+    std::fs::create_dir_all(&parent)
+        .with_context(|| format!("{}: cannot create", parent.display()))?;
     let tmp = parent.join(format!(".{name}.partial-{}", std::process::id()));
     std::fs::write(&tmp, bytes).map_err(|e| {
         let _ = std::fs::remove_file(&tmp);

@@ -21,19 +21,36 @@ pub fn to_y_up(p: [f64; 3]) -> [f64; 3] {
 /// The TRC text of `r`.
 pub fn trc(r: &Results, units: Units) -> Result<String> {
     let Some(fps) = r.fps.filter(|f| f.is_finite() && *f > 0.0) else {
-        bail!("{}: summary.json has no frame rate (`fps`); TRC needs one", r.name);
+        bail!(
+            "{}: summary.json has no frame rate (`fps`); TRC needs one",
+            r.name
+        );
     };
     for m in &r.markers {
         if m.contains(['\t', '\n', '\r']) || m.is_empty() {
-            bail!("marker `{}`: a TRC marker name cannot be empty or hold a tab or line break", m.escape_debug());
+            bail!(
+                "marker `{}`: a TRC marker name cannot be empty or hold a tab or line break",
+                m.escape_debug()
+            );
         }
     }
     let (nf, nm) = (r.frames.len(), r.markers.len());
     let s = units.scale();
     let mut t = String::new();
-    writeln!(t, "PathFileType\t4\t(X/Y/Z)\t{}.trc", r.name.replace(['\t', '\n', '\r'], " ")).unwrap();
+    writeln!(
+        t,
+        "PathFileType\t4\t(X/Y/Z)\t{}.trc",
+        r.name.replace(['\t', '\n', '\r'], " ")
+    )
+    .unwrap();
     writeln!(t, "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames").unwrap();
-    writeln!(t, "{fps}\t{fps}\t{nf}\t{nm}\t{}\t{fps}\t{}\t{nf}", units.symbol(), r.frames[0]).unwrap();
+    writeln!(
+        t,
+        "{fps}\t{fps}\t{nf}\t{nm}\t{}\t{fps}\t{}\t{nf}",
+        units.symbol(),
+        r.frames[0]
+    )
+    .unwrap();
     t.push_str("Frame#\tTime");
     for m in &r.markers {
         write!(t, "\t{m}\t\t").unwrap();

@@ -13,7 +13,13 @@ const MARKERS: [&str; 3] = ["nose", "l_eye", "tail tip"];
 
 /// Marker `m` at frame index `i`; marker 1 has no estimate at frame index 2.
 fn pos(i: usize, m: usize) -> Option<[f64; 3]> {
-    (!(i == 2 && m == 1)).then(|| [0.1 * i as f64 + m as f64, -0.25 * m as f64 + 0.001 * i as f64, 0.5 + 0.125 * m as f64])
+    (!(i == 2 && m == 1)).then(|| {
+        [
+            0.1 * i as f64 + m as f64,
+            -0.25 * m as f64 + 0.001 * i as f64,
+            0.5 + 0.125 * m as f64,
+        ]
+    })
 }
 
 fn results() -> Results {
@@ -42,7 +48,9 @@ fn results() -> Results {
     Results {
         name: "synthetic".into(),
         fps: Some(120.0),
-        positions: (0..NF).map(|i| (0..MARKERS.len()).map(|m| pos(i, m)).collect()).collect(),
+        positions: (0..NF)
+            .map(|i| (0..MARKERS.len()).map(|m| pos(i, m)).collect())
+            .collect(),
         frames,
         markers: MARKERS.map(String::from).to_vec(),
         uncertainty: vec![],
@@ -60,7 +68,14 @@ fn close(a: f64, b: f64) -> bool {
 }
 
 /// A strict reader of OpenSim's TRC layout: fails on any deviation.
-fn parse_trc(text: &str) -> (f64, String, Vec<String>, Vec<(usize, f64, Vec<Option<f64>>)>) {
+fn parse_trc(
+    text: &str,
+) -> (
+    f64,
+    String,
+    Vec<String>,
+    Vec<(usize, f64, Vec<Option<f64>>)>,
+) {
     let lines: Vec<&str> = text.split('\n').collect();
     assert_eq!(lines.last(), Some(&""), "the file ends with a line break");
     let f = |l: &str| l.split('\t').map(String::from).collect::<Vec<_>>();
@@ -69,7 +84,16 @@ fn parse_trc(text: &str) -> (f64, String, Vec<String>, Vec<(usize, f64, Vec<Opti
     assert_eq!(l1.len(), 4);
     assert_eq!(
         f(lines[1]),
-        ["DataRate", "CameraRate", "NumFrames", "NumMarkers", "Units", "OrigDataRate", "OrigDataStartFrame", "OrigNumFrames"]
+        [
+            "DataRate",
+            "CameraRate",
+            "NumFrames",
+            "NumMarkers",
+            "Units",
+            "OrigDataRate",
+            "OrigDataStartFrame",
+            "OrigNumFrames"
+        ]
     );
     let l3 = f(lines[2]);
     assert_eq!(l3.len(), 8);
@@ -82,7 +106,11 @@ fn parse_trc(text: &str) -> (f64, String, Vec<String>, Vec<(usize, f64, Vec<Opti
     let _start: i64 = l3[6].parse().unwrap();
     assert_eq!(l3[7].parse::<usize>().unwrap(), nf);
     let l4 = f(lines[3]);
-    assert_eq!(l4.len(), 2 + 3 * nm, "line 4: Frame#, Time, then each marker name over three columns");
+    assert_eq!(
+        l4.len(),
+        2 + 3 * nm,
+        "line 4: Frame#, Time, then each marker name over three columns"
+    );
     assert_eq!(&l4[..2], ["Frame#", "Time"]);
     let mut names = vec![];
     for k in 0..nm {
@@ -94,7 +122,14 @@ fn parse_trc(text: &str) -> (f64, String, Vec<String>, Vec<(usize, f64, Vec<Opti
     assert_eq!(l5.len(), 2 + 3 * nm);
     assert_eq!(&l5[..2], ["", ""]);
     for k in 0..nm {
-        assert_eq!(&l5[2 + 3 * k..5 + 3 * k], [format!("X{}", k + 1), format!("Y{}", k + 1), format!("Z{}", k + 1)]);
+        assert_eq!(
+            &l5[2 + 3 * k..5 + 3 * k],
+            [
+                format!("X{}", k + 1),
+                format!("Y{}", k + 1),
+                format!("Z{}", k + 1)
+            ]
+        );
     }
     assert_eq!(lines[5], "", "line 6 is empty");
     let rows: Vec<_> = lines[6..lines.len() - 1]
@@ -102,10 +137,16 @@ fn parse_trc(text: &str) -> (f64, String, Vec<String>, Vec<(usize, f64, Vec<Opti
         .map(|l| {
             let c = f(l);
             assert_eq!(c.len(), 2 + 3 * nm, "row `{l}`");
-            let v = c[2..].iter().map(|s| (!s.is_empty()).then(|| s.parse::<f64>().unwrap())).collect::<Vec<_>>();
+            let v = c[2..]
+                .iter()
+                .map(|s| (!s.is_empty()).then(|| s.parse::<f64>().unwrap()))
+                .collect::<Vec<_>>();
             for k in 0..nm {
                 let n = v[3 * k..3 * k + 3].iter().filter(|x| x.is_some()).count();
-                assert!(n == 0 || n == 3, "row `{l}`: a marker is all there or all empty");
+                assert!(
+                    n == 0 || n == 3,
+                    "row `{l}`: a marker is all there or all empty"
+                );
             }
             (c[0].parse().unwrap(), c[1].parse().unwrap(), v)
         })
@@ -133,7 +174,10 @@ fn trc_reads_back_in_opensim_layout_y_up() {
                         // OpenSim's Y is up: (X, Y, Z) = (x, z, −y).
                         let want = [p[0] * s, p[2] * s, -p[1] * s];
                         for k in 0..3 {
-                            assert!(close(v[3 * m + k].unwrap(), want[k]), "frame {i} marker {m}: {v:?} vs {want:?}");
+                            assert!(
+                                close(v[3 * m + k].unwrap(), want[k]),
+                                "frame {i} marker {m}: {v:?} vs {want:?}"
+                            );
                         }
                     }
                 }
@@ -146,12 +190,22 @@ fn trc_reads_back_in_opensim_layout_y_up() {
 fn c3d_reads_back_with_the_c3dio_reader() {
     let r = results();
     let bytes = export(&r, Format::C3d, Units::Mm).unwrap();
-    let c = c3dio::C3d::from_bytes(&bytes).unwrap_or_else(|e| panic!("c3dio cannot read it: {e:?}"));
+    let c =
+        c3dio::C3d::from_bytes(&bytes).unwrap_or_else(|e| panic!("c3dio cannot read it: {e:?}"));
     let p = &c.points;
-    assert_eq!(p.labels.iter().map(|l| l.trim().to_string()).collect::<Vec<_>>(), MARKERS);
+    assert_eq!(
+        p.labels
+            .iter()
+            .map(|l| l.trim().to_string())
+            .collect::<Vec<_>>(),
+        MARKERS
+    );
     assert_eq!(p.units.iter().collect::<String>().trim(), "mm");
     assert_eq!(p.frame_rate, 120.0);
-    assert_eq!((p.first_frame, p.last_frame), (FIRST as u16 + 1, FIRST as u16 + NF as u16));
+    assert_eq!(
+        (p.first_frame, p.last_frame),
+        (FIRST as u16 + 1, FIRST as u16 + NF as u16)
+    );
     assert_eq!((p.rows(), p.cols()), (NF, MARKERS.len()));
     for i in 0..NF {
         for m in 0..MARKERS.len() {
@@ -159,7 +213,10 @@ fn c3d_reads_back_with_the_c3dio_reader() {
             match pos(i, m) {
                 Some(x) => {
                     for k in 0..3 {
-                        assert!(((q.point[k] as f64) - x[k] * 1000.0).abs() < 1e-3, "frame {i} marker {m}: {q:?}");
+                        assert!(
+                            ((q.point[k] as f64) - x[k] * 1000.0).abs() < 1e-3,
+                            "frame {i} marker {m}: {q:?}"
+                        );
                     }
                     assert!(q.residual >= 0.0, "a valid point: {q:?}");
                     // Camera 0 saw every marker, camera 1 all but marker 0.
@@ -167,7 +224,10 @@ fn c3d_reads_back_with_the_c3dio_reader() {
                 }
                 None => {
                     assert_eq!(q.point, [0.0; 3]);
-                    assert!(q.residual != 0.0 && q.cameras.iter().all(|&c| c), "the invalid word −1: {q:?}");
+                    assert!(
+                        q.residual != 0.0 && q.cameras.iter().all(|&c| c),
+                        "the invalid word −1: {q:?}"
+                    );
                 }
             }
         }
@@ -175,7 +235,10 @@ fn c3d_reads_back_with_the_c3dio_reader() {
     // The invalid word as C3D defines it: the fourth float of the point is −1.
     let data_start = u16::from_le_bytes([bytes[16], bytes[17]]) as usize;
     let at = (data_start - 1) * 512 + (2 * MARKERS.len() + 1) * 16 + 12;
-    assert_eq!(f32::from_le_bytes(bytes[at..at + 4].try_into().unwrap()), -1.0);
+    assert_eq!(
+        f32::from_le_bytes(bytes[at..at + 4].try_into().unwrap()),
+        -1.0
+    );
 }
 
 #[test]
@@ -207,7 +270,10 @@ fn anipose_csv_has_anipose_columns_and_values() {
             let b = 6 * m;
             match pos(i, m) {
                 None => {
-                    assert_eq!([g(b), g(b + 1), g(b + 2), g(b + 3), g(b + 4), g(b + 5)], ["", "", "", "", "0", ""]);
+                    assert_eq!(
+                        [g(b), g(b + 1), g(b + 2), g(b + 3), g(b + 4), g(b + 5)],
+                        ["", "", "", "", "0", ""]
+                    );
                 }
                 Some(p) => {
                     for k in 0..3 {
@@ -215,7 +281,11 @@ fn anipose_csv_has_anipose_columns_and_values() {
                     }
                     let ncams = if m == 0 { 1 } else { 2 };
                     assert_eq!(num(b + 4), ncams as f64);
-                    let err = if m == 0 { 1.0 + i as f64 } else { 1.5 + i as f64 };
+                    let err = if m == 0 {
+                        1.0 + i as f64
+                    } else {
+                        1.5 + i as f64
+                    };
                     assert!(close(num(b + 3), err));
                     match m {
                         0 => assert!(close(num(b + 5), 0.5)),
@@ -239,11 +309,20 @@ fn python() -> Result<std::path::PathBuf, String> {
         .output()
         .map_err(|e| format!("cannot run .ci/venv.sh: {e}"))?;
     if !out.status.success() {
-        return Err(format!(".ci/venv.sh failed: {}", String::from_utf8_lossy(&out.stderr).trim()));
+        return Err(format!(
+            ".ci/venv.sh failed: {}",
+            String::from_utf8_lossy(&out.stderr).trim()
+        ));
     }
-    let venv = String::from_utf8_lossy(&out.stdout).lines().last().unwrap_or("").to_string();
+    let venv = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .last()
+        .unwrap_or("")
+        .to_string();
     let py = Path::new(&venv).join("bin/python");
-    py.is_file().then_some(py).ok_or_else(|| format!("no python in the venv `{venv}`"))
+    py.is_file()
+        .then_some(py)
+        .ok_or_else(|| format!("no python in the venv `{venv}`"))
 }
 
 #[test]
@@ -270,15 +349,27 @@ fn npy_reads_back_with_numpy() {
         }
     }
     std::fs::write(out.join("positions.csv"), csv).unwrap();
-    std::fs::write(out.join("summary.json"), r#"{"fps": 120.0, "cameras": ["cam1", "cam2"]}"#).unwrap();
+    std::fs::write(
+        out.join("summary.json"),
+        r#"{"fps": 120.0, "cameras": ["cam1", "cam2"]}"#,
+    )
+    .unwrap();
     let file = d.path().join("p.npy");
     write_export(&out, Format::Npy, None, &file).unwrap();
     let script = "import sys, json, numpy as np\n\
 a = np.load(sys.argv[1], allow_pickle=False)\n\
 print(json.dumps({'shape': list(a.shape), 'dtype': str(a.dtype), 'c': bool(a.flags['C_CONTIGUOUS']),\n\
  'data': [[[None if np.isnan(v) else float(v) for v in p] for p in f] for f in a]}))\n";
-    let o = std::process::Command::new(&py).args(["-c", script]).arg(&file).output().unwrap();
-    assert!(o.status.success(), "numpy: {}", String::from_utf8_lossy(&o.stderr));
+    let o = std::process::Command::new(&py)
+        .args(["-c", script])
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "numpy: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["shape"], json!([NF, MARKERS.len(), 3]));
     assert_eq!(v["dtype"], "float64");
@@ -305,7 +396,20 @@ fn an_export_without_a_frame_rate_or_of_a_missing_folder_is_a_clear_error() {
     let e = format!("{:#}", export(&r, Format::Trc, Units::Mm).unwrap_err());
     assert!(e.contains("fps"), "{e}");
     let d = tempfile::tempdir().unwrap();
-    let e = format!("{:#}", write_export(&d.path().join("nope"), Format::Npy, None, &d.path().join("x.npy")).unwrap_err());
+    let e = format!(
+        "{:#}",
+        write_export(
+            &d.path().join("nope"),
+            Format::Npy,
+            None,
+            &d.path().join("x.npy")
+        )
+        .unwrap_err()
+    );
     assert!(e.contains("nope"), "{e}");
-    assert_eq!(std::fs::read_dir(d.path()).unwrap().count(), 0, "nothing written");
+    assert_eq!(
+        std::fs::read_dir(d.path()).unwrap().count(),
+        0,
+        "nothing written"
+    );
 }

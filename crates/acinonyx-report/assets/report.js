@@ -30,11 +30,27 @@
     return { lo, hi };
   }
   const EXT = extent();
+  // The body's size: the median over frames of the largest distance of a marker from the frame's centroid.
+  function frameCentre(fi) {
+    const c = [0, 0, 0]; let n = 0;
+    for (let m = 0; m < M; m++) { const p = pos(fi, m); if (p) { c[0] += p[0]; c[1] += p[1]; c[2] += p[2]; n++; } }
+    return n ? c.map((v) => v / n) : null;
+  }
+  const BODY = (function () {
+    const r = [];
+    for (let fi = 0; fi < F; fi++) {
+      const c = frameCentre(fi); if (!c) continue; let d = 0;
+      for (let m = 0; m < M; m++) { const p = pos(fi, m); if (p) d = Math.max(d, Math.hypot(p[0] - c[0], p[1] - c[1], p[2] - c[2])); }
+      r.push(d);
+    }
+    r.sort((a, b) => a - b);
+    return Math.max(0.2, r.length ? r[r.length >> 1] : 0.5);
+  })();
   const CENTRE = [0, 1, 2].map((i) => (EXT.lo[i] + EXT.hi[i]) / 2);
-  const RADIUS = Math.max(0.5, Math.hypot(EXT.hi[0] - EXT.lo[0], EXT.hi[1] - EXT.lo[1], EXT.hi[2] - EXT.lo[2]) / 2);
 
   // ---- state from the URL hash ----
-  const S = { fi: 0, view: "orbit", az: -60, el: 20, dist: 3 * RADIUS, target: CENTRE.slice(), fov: 45,
+  // Unless the URL fixes a target, the orbit camera follows the animal (the current frame's centroid).
+  const S = { fi: 0, view: "orbit", az: -60, el: 20, dist: 5 * BODY, target: CENTRE.slice(), follow: true, fov: 45,
     trails: true, ellipsoids: true, cameras: true, playing: false, w: 0, h: 0 };
   function parseHash() {
     const q = new URLSearchParams(location.hash.replace(/^#/, "") || location.search.replace(/^\?/, ""));
@@ -53,7 +69,7 @@
     if (q.get("target")) {
       const t = q.get("target").split(",").map(Number);
       if (t.length !== 3 || !t.every(isFinite)) throw new Error("target must be x,y,z");
-      S.target = t;
+      S.target = t; S.follow = false;
     }
     for (const k of ["trails", "ellipsoids", "cameras", "play"]) {
       const v = q.get(k); if (v !== null) S[k === "play" ? "playing" : k] = v !== "0";
@@ -71,6 +87,7 @@
       K = [[s * c.fx, 0, s * c.cx + ox], [0, s * c.fy, s * c.cy + oy], [0, 0, 1]];
       R = [e.R.slice(0, 3), e.R.slice(3, 6), e.R.slice(6, 9)]; t = e.t;
     } else {
+      if (S.follow) { const c = frameCentre(S.fi); if (c) S.target = c; }
       const a = S.az * Math.PI / 180, el = S.el * Math.PI / 180;
       const eye = [S.target[0] + S.dist * Math.cos(el) * Math.cos(a), S.target[1] + S.dist * Math.cos(el) * Math.sin(a),
         S.target[2] + S.dist * Math.sin(el)];
@@ -138,7 +155,7 @@
   }
   function drawCameras() {
     ctx.strokeStyle = COL.cam; ctx.fillStyle = COL.cam; ctx.lineWidth = 1.5; ctx.font = "12px system-ui,sans-serif";
-    const depth = Math.max(0.3, RADIUS * 0.25);
+    const depth = S.view === "orbit" ? 0.06 * S.dist : 0.3;
     for (const c of D.cameras) {
       if (S.view === "cam:" + c.name) continue;
       const e = camPose(c, S.fi), R = e.R;

@@ -65,18 +65,19 @@ pub fn page_data(r: &Results) -> Value {
             }
         }
     }
-    let cov = (!r.uncertainty.is_empty() && r.uncertainty.iter().flatten().any(Option::is_some)).then(|| {
-        let mut c = Vec::with_capacity(r.frames.len() * nm * 6);
-        for row in &r.uncertainty {
-            for v in row {
-                match v {
-                    Some(v) => c.extend(v.iter().map(|&x| json!(sig3(x)))),
-                    None => c.extend(std::iter::repeat_n(Value::Null, 6)),
+    let cov = (!r.uncertainty.is_empty() && r.uncertainty.iter().flatten().any(Option::is_some))
+        .then(|| {
+            let mut c = Vec::with_capacity(r.frames.len() * nm * 6);
+            for row in &r.uncertainty {
+                for v in row {
+                    match v {
+                        Some(v) => c.extend(v.iter().map(|&x| json!(sig3(x)))),
+                        None => c.extend(std::iter::repeat_n(Value::Null, 6)),
+                    }
                 }
             }
-        }
-        c
-    });
+            c
+        });
     let err = r.observations.as_ref().map(|obs| {
         let nc = r.cameras.len();
         let mut d = vec![Value::Null; r.frames.len() * nc * nm];
@@ -131,7 +132,9 @@ fn camera_json(c: &acinonyx_camera::Camera) -> Value {
     };
     let (frames, poses): (Value, Vec<_>) = match &c.pose {
         Pose::Fixed(e) => (Value::Null, vec![ext(e)]),
-        Pose::PerFrame { frames, extrinsics } => (json!(frames), extrinsics.iter().map(ext).collect()),
+        Pose::PerFrame { frames, extrinsics } => {
+            (json!(frames), extrinsics.iter().map(ext).collect())
+        }
     };
     let i = &c.intrinsics;
     json!({

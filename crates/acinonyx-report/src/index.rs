@@ -35,7 +35,12 @@ pub struct IndexRow {
 impl IndexRow {
     /// A row filled from a run's summary.json (frames, cameras, method, iterations, reprojection
     /// median, total seconds).
-    pub fn from_summary(trial: &str, report: Option<String>, status: &str, summary: &Value) -> IndexRow {
+    pub fn from_summary(
+        trial: &str,
+        report: Option<String>,
+        status: &str,
+        summary: &Value,
+    ) -> IndexRow {
         IndexRow {
             trial: trial.into(),
             report,
@@ -109,7 +114,10 @@ mod tests {
         let s = json!({"frames": {"count": 100}, "cameras": ["a", "b"], "method": "fte", "iterations": 12,
             "reprojection_px": {"median": 3.456}, "total_seconds": 1.5});
         let ok = IndexRow::from_summary("lily", Some("lily/report.html".into()), "ok", &s);
-        assert_eq!((ok.frames, ok.cameras, ok.iterations), (Some(100), Some(2), Some(12)));
+        assert_eq!(
+            (ok.frames, ok.cameras, ok.iterations),
+            (Some(100), Some(2), Some(12))
+        );
         let bad = IndexRow {
             trial: "broken<1>".into(),
             status: "failed".into(),
@@ -121,7 +129,10 @@ mod tests {
         write_index(&p, "batch", &[ok, bad]).unwrap();
         let h = std::fs::read_to_string(&p).unwrap();
         assert!(h.contains("<a href=\"lily/report.html\">lily</a>"), "{h}");
-        assert!(h.contains("3.46") && h.contains("broken&lt;1&gt;") && h.contains("line 7: bad"), "{h}");
+        assert!(
+            h.contains("3.46") && h.contains("broken&lt;1&gt;") && h.contains("line 7: bad"),
+            "{h}"
+        );
         assert_eq!(std::fs::read_dir(d.path()).unwrap().count(), 1);
     }
 }

@@ -72,7 +72,8 @@ impl Results {
         }
         let sp = dir.join("summary.json");
         let summary: Value = serde_json::from_str(
-            &std::fs::read_to_string(&sp).with_context(|| format!("{}: cannot read", sp.display()))?,
+            &std::fs::read_to_string(&sp)
+                .with_context(|| format!("{}: cannot read", sp.display()))?,
         )
         .with_context(|| format!("{}: not JSON", sp.display()))?;
         let traj = acinonyx_eval::read_positions_csv(&dir.join("positions.csv"))?;
@@ -88,7 +89,11 @@ impl Results {
             .collect();
         let cameras: Vec<String> = summary["cameras"]
             .as_array()
-            .map(|a| a.iter().filter_map(|c| c.as_str().map(String::from)).collect())
+            .map(|a| {
+                a.iter()
+                    .filter_map(|c| c.as_str().map(String::from))
+                    .collect()
+            })
             .unwrap_or_default();
         let up = dir.join("uncertainty.csv");
         let uncertainty = if up.is_file() {
@@ -103,14 +108,23 @@ impl Results {
             None
         };
         let scp = dir.join("scene.json");
-        let scene = if scp.is_file() { Some(Scene::read(&scp)?) } else { None };
+        let scene = if scp.is_file() {
+            Some(Scene::read(&scp)?)
+        } else {
+            None
+        };
         let table = |name: &str| {
             let p = dir.join(name);
-            p.is_file().then(|| read_table(&p).map_err(|e| format!("{e:#}")))
+            p.is_file()
+                .then(|| read_table(&p).map_err(|e| format!("{e:#}")))
         };
         let name = summary["trial"]
             .as_str()
-            .and_then(|t| Path::new(t).file_name().map(|n| n.to_string_lossy().into_owned()))
+            .and_then(|t| {
+                Path::new(t)
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+            })
             .or_else(|| dir.file_name().map(|n| n.to_string_lossy().into_owned()))
             .unwrap_or_else(|| "trial".into());
         Ok(Results {
@@ -156,7 +170,11 @@ fn reader_of(bytes: Vec<u8>) -> csv::Reader<std::io::Cursor<Vec<u8>>> {
         .from_reader(std::io::Cursor::new(bytes))
 }
 
-fn header<R: std::io::Read>(path: &Path, r: &mut csv::Reader<R>, want: &[&str]) -> Result<Vec<usize>> {
+fn header<R: std::io::Read>(
+    path: &Path,
+    r: &mut csv::Reader<R>,
+    want: &[&str],
+) -> Result<Vec<usize>> {
     let h = r
         .headers()
         .with_context(|| format!("{}: line 1: unreadable header", path.display()))?
@@ -217,8 +235,10 @@ fn read_uncertainty(
         let rec = rec.with_context(|| format!("{}: malformed CSV", path.display()))?;
         let f = frame(path, &rec, idx[0])?;
         let m = rec.get(idx[1]).unwrap_or("");
-        let (Ok(fi), Some(mi)) = (frames.binary_search(&f), markers.iter().position(|x| x == m))
-        else {
+        let (Ok(fi), Some(mi)) = (
+            frames.binary_search(&f),
+            markers.iter().position(|x| x == m),
+        ) else {
             bail!(
                 "{}: line {}: frame {f}, marker `{m}` is not in positions.csv",
                 path.display(),
@@ -235,21 +255,30 @@ fn read_uncertainty(
     Ok(out)
 }
 
-fn read_observations(path: &Path, cameras: &[String], markers: &[String]) -> Result<Vec<Observation>> {
+fn read_observations(
+    path: &Path,
+    cameras: &[String],
+    markers: &[String],
+) -> Result<Vec<Observation>> {
     let mut r = reader(path)?;
-    let idx = header(path, &mut r, &["frame", "camera", "marker", "likelihood", "error_px"])?;
+    let idx = header(
+        path,
+        &mut r,
+        &["frame", "camera", "marker", "likelihood", "error_px"],
+    )?;
     let mut out = vec![];
     for rec in r.records() {
         let rec = rec.with_context(|| format!("{}: malformed CSV", path.display()))?;
         let line = line_of(&rec);
         let name = |i: usize, what: &str, list: &[String]| -> Result<usize> {
             let s = rec.get(idx[i]).unwrap_or("");
-            list.iter().position(|x| x == s).with_context(|| {
-                format!("{}: line {line}: unknown {what} `{s}`", path.display())
-            })
+            list.iter()
+                .position(|x| x == s)
+                .with_context(|| format!("{}: line {line}: unknown {what} `{s}`", path.display()))
         };
-        let error_px = num(path, &rec, idx[4], "error_px")?
-            .with_context(|| format!("{}: line {line}: field `error_px` is empty", path.display()))?;
+        let error_px = num(path, &rec, idx[4], "error_px")?.with_context(|| {
+            format!("{}: line {line}: field `error_px` is empty", path.display())
+        })?;
         out.push(Observation {
             frame: frame(path, &rec, idx[0])?,
             camera: name(1, "camera", cameras)?,
@@ -263,7 +292,10 @@ fn read_observations(path: &Path, cameras: &[String], markers: &[String]) -> Res
 
 /// Read a per-frame table: a `frame` column and numeric columns (empty = missing).
 pub fn read_table(path: &Path) -> Result<Table> {
-    parse_table(path, std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?)
+    parse_table(
+        path,
+        std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?,
+    )
 }
 
 /// [`read_table`] of a file's bytes; `path` names it in errors.
@@ -303,7 +335,10 @@ mod tests {
         std::fs::write(&p, "frame,hip,knee\n1,0.5,\n2,1e3,2\n").unwrap();
         let t = read_table(&p).unwrap();
         assert_eq!(t.columns, ["hip", "knee"]);
-        assert_eq!(t.values, vec![vec![Some(0.5), None], vec![Some(1e3), Some(2.0)]]);
+        assert_eq!(
+            t.values,
+            vec![vec![Some(0.5), None], vec![Some(1e3), Some(2.0)]]
+        );
     }
 
     #[test]
@@ -313,8 +348,20 @@ mod tests {
         let cams = vec!["a".to_string(), "b".to_string()];
         let ms = vec!["nose".to_string()];
         let obs = vec![
-            Observation { frame: 3, camera: 1, marker: 0, likelihood: Some(0.75), error_px: 1.5 },
-            Observation { frame: 4, camera: 0, marker: 0, likelihood: None, error_px: 0.25 },
+            Observation {
+                frame: 3,
+                camera: 1,
+                marker: 0,
+                likelihood: Some(0.75),
+                error_px: 1.5,
+            },
+            Observation {
+                frame: 4,
+                camera: 0,
+                marker: 0,
+                likelihood: None,
+                error_px: 0.25,
+            },
         ];
         std::fs::write(&p, observations_csv(&obs, &cams, &ms)).unwrap();
         assert_eq!(read_observations(&p, &cams, &ms).unwrap(), obs);

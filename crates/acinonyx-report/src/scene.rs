@@ -25,10 +25,10 @@ pub struct Scene {
 impl Scene {
     /// Read `scene.json`; errors name the file (and serde's line and column).
     pub fn read(path: &Path) -> Result<Scene> {
-        let text =
-            std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
-        let s: Scene =
-            serde_json::from_str(&text).with_context(|| format!("{}: not a scene", path.display()))?;
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("{}: cannot read", path.display()))?;
+        let s: Scene = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a scene", path.display()))?;
         for (i, l) in s.links.iter().enumerate() {
             if l.iter().any(|&m| m >= s.markers.len()) {
                 anyhow::bail!(
@@ -112,14 +112,23 @@ mod tests {
             // Union–find over the sticks: one component holding every marker.
             let mut root: Vec<usize> = (0..n).collect();
             fn find(r: &mut [usize], i: usize) -> usize {
-                if r[i] == i { i } else { let p = find(r, r[i]); r[i] = p; p }
+                if r[i] == i {
+                    i
+                } else {
+                    let p = find(r, r[i]);
+                    r[i] = p;
+                    p
+                }
             }
             for [a, b] in &links {
                 let (ra, rb) = (find(&mut root, *a), find(&mut root, *b));
                 root[ra] = rb;
             }
             let r0 = find(&mut root, 0);
-            assert!((0..n).all(|i| find(&mut root, i) == r0), "{name}: {links:?}");
+            assert!(
+                (0..n).all(|i| find(&mut root, i) == r0),
+                "{name}: {links:?}"
+            );
             // A tree: n − 1 sticks, none twice.
             assert_eq!(links.len(), n - 1, "{name}");
         }

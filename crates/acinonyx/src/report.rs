@@ -86,7 +86,8 @@ impl Reconstruction {
     pub fn results(&self, files: &[(String, Vec<u8>)]) -> Results {
         let table = |name: &str| {
             files.iter().find(|(n, _)| n == name).map(|(_, b)| {
-                acinonyx_report::parse_table(Path::new(name), b.clone()).map_err(|e| format!("{e:#}"))
+                acinonyx_report::parse_table(Path::new(name), b.clone())
+                    .map_err(|e| format!("{e:#}"))
             })
         };
         let name = self.summary["trial"]

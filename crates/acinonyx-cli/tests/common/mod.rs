@@ -62,6 +62,19 @@ pub fn reconstruct_with_threads(
             let mut v: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
             without_timings(&mut v);
             summary = Some(v);
+        } else if name == "report.html" {
+            // The page embeds the summary: compare its data without the timings.
+            let page = String::from_utf8(bytes).unwrap();
+            let tag = "<script id=\"data\" type=\"application/json\">";
+            let start = page.find(tag).expect("report.html holds its data") + tag.len();
+            let end = start + page[start..].find("</script>").unwrap();
+            let mut v: serde_json::Value = serde_json::from_str(&page[start..end]).unwrap();
+            without_timings(&mut v);
+            let rest = format!("{}{}", &page[..start], &page[end..]);
+            files.push((
+                name,
+                [rest.into_bytes(), v.to_string().into_bytes()].concat(),
+            ));
         } else {
             files.push((name, bytes));
         }
