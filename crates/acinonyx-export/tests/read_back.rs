@@ -2,6 +2,8 @@
 //! crate's C3D reader, numpy for NPY (in the tests' venv, `.ci/venv.sh`; skipped with a printed reason
 //! when Python is unavailable), the `csv` crate for Anipose's CSV.
 
+#![allow(clippy::needless_range_loop, clippy::type_complexity)]
+
 use acinonyx_export::{export, write_export, Format, Units};
 use acinonyx_report::{Observation, Results};
 use serde_json::json;

@@ -48,7 +48,7 @@ fn table_json(t: &Option<std::result::Result<Table, String>>) -> Value {
         Some(Ok(t)) => json!({
             "columns": t.columns,
             "frames": t.frames,
-            "values": t.values.iter().map(|r| r.iter().map(|v| v.map(|v| sig3(v))).collect::<Vec<_>>()).collect::<Vec<_>>(),
+            "values": t.values.iter().map(|r| r.iter().map(|v| v.map(sig3)).collect::<Vec<_>>()).collect::<Vec<_>>(),
         }),
     }
 }
