@@ -229,6 +229,12 @@ def reconstruct_arrays(
         pts = np.asarray(points, dtype=np.float64)
     except (TypeError, ValueError) as e:
         raise AcinonyxError(f"points: expected a float array cameras × frames × markers × 2 ({e})") from None
+    try:
+        size = (int(image_size[0]), int(image_size[1]))
+        if len(image_size) != 2 or min(size) <= 0:
+            raise ValueError
+    except (TypeError, ValueError, IndexError, OverflowError):
+        raise AcinonyxError(f"image_size: expected (width, height) in pixels, got {image_size!r}") from None
     if isinstance(cameras, Mapping) or not isinstance(cameras, Sequence):
         raise AcinonyxError("cameras: expected a list of dicts, one per camera")
     n_frames = pts.shape[1] if pts.ndim == 4 else 0
@@ -239,12 +245,6 @@ def reconstruct_arrays(
             lik = np.asarray(likelihood, dtype=np.float64)
         except (TypeError, ValueError) as e:
             raise AcinonyxError(f"likelihood: expected a float array cameras × frames × markers ({e})") from None
-    try:
-        size = (int(image_size[0]), int(image_size[1]))
-        if len(image_size) != 2 or min(size) <= 0:
-            raise ValueError
-    except (TypeError, ValueError, IndexError, OverflowError):
-        raise AcinonyxError(f"image_size: expected (width, height) in pixels, got {image_size!r}") from None
     options = dict(
         start=start,
         end=end,

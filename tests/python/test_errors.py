@@ -35,7 +35,7 @@ def test_error_is_a_value_error():
 def test_wrong_points_shape(demo_arrays):
     p = demo_arrays["points"]
     msg = arrays_error(demo_arrays, points=p[..., 0])
-    assert "points: expected an array cameras × frames × markers × 2" in msg and str(p[..., 0].shape[:3]) in msg.replace("[", "(").replace("]", ")")
+    assert msg == f"points: expected an array cameras × frames × markers × 2, got shape {list(p.shape[:3])}"
     msg = arrays_error(demo_arrays, points=p[:2])
     assert "2 cameras on the first axis, but 4 camera dicts" in msg
     msg = arrays_error(demo_arrays, points=p[:, :, :3])

@@ -67,7 +67,6 @@ def test_reconstruct_with_prior_equals_cli(data_dir, run_cli, tmp_path):
     data = data_dir / "priors" / "dataset_full_pose.csv"
     prior = acinonyx.train_prior(data, restarts=1)
     prior.save(tmp_path / "prior.json")
-    trial = sorted((data_dir / "testset").iterdir())[0]
     trial = next(p for p in sorted((data_dir / "testset").iterdir()) if p.is_dir())
     meta = json.loads((trial / "metadata.json").read_text())
     cam = meta.get("monocular_camera") or meta["cameras"][0]

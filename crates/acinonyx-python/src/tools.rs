@@ -8,7 +8,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 use std::path::PathBuf;
 
-/// Keyword arguments as command-line arguments: `name=value` → `--name value` (underscores become
+/// Keyword arguments as command-line arguments: `name=value` → `--name=value` (underscores become
 /// dashes), `True` → `--name`, `False`/`None` → nothing, a list or tuple → comma-separated values.
 pub fn argv_from_kwargs(d: &Bound<'_, PyDict>) -> PyResult<Vec<String>> {
     let mut argv = vec![];
@@ -33,8 +33,8 @@ pub fn argv_from_kwargs(d: &Bound<'_, PyDict>) -> PyResult<Vec<String>> {
         } else {
             v.str()?.to_string()
         };
-        argv.push(flag);
-        argv.push(text);
+        // `--name=value`, so that a negative number is a value and not a flag.
+        argv.push(format!("{flag}={text}"));
     }
     Ok(argv)
 }
@@ -141,8 +141,8 @@ pub fn train_prior(py: Python<'_>, data: PathBuf, options: &Bound<'_, PyDict>) -
     let mut argv = vec![
         "--data".into(),
         data.to_string_lossy().into_owned(),
-        "--out".into(),
-        String::new(),
+        // Required by the command, not used here (`Prior::save` writes).
+        "--out=-".into(),
     ];
     argv.extend(argv_from_kwargs(options)?);
     let cli: TrainCli = parse(argv)?;
@@ -185,9 +185,10 @@ pub fn evaluate<'py>(
 #[pyo3(signature = (options))]
 pub fn track_sim<'py>(py: Python<'py>, options: &Bound<'py, PyDict>) -> PyResult<Bound<'py, PyAny>> {
     let mut argv = argv_from_kwargs(options)?;
-    let out_given = argv.iter().any(|a| a == "--out");
+    let out_given = argv.iter().any(|a| a.starts_with("--out="));
     if !out_given {
-        argv.extend(["--out".to_string(), String::new()]);
+        // Required by the command, not used: nothing is written without `out`.
+        argv.push("--out=-".to_string());
     }
     let cli: TrackSimCli = parse(argv)?;
     let args = &cli.args;
