@@ -24,8 +24,10 @@ def main() -> None:
     def progress(iteration: int, max_iterations: int, cost: float) -> None:
         print(f"\riteration {iteration}/{max_iterations}, cost {cost:.4e}", end="", file=sys.stderr)
 
-    rec = acinonyx.reconstruct(lily, start=80, end=179, progress=progress)
-    print(file=sys.stderr)
+    tty = sys.stderr.isatty()
+    rec = acinonyx.reconstruct(lily, start=80, end=179, progress=progress if tty else None)
+    if tty:
+        print(file=sys.stderr)
     rec.write(out)  # positions.csv, states.csv, uncertainty.csv, summary.json, plots: as the CLI writes them
     s = rec.summary
     print(f"{rec!r}")

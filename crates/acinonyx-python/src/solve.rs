@@ -3,8 +3,8 @@
 
 use crate::reconstruction::Reconstruction;
 use crate::{bad, error};
-use acinonyx::{ArrayCamera, ArrayPose, ArrayTrial, DistortionModel, LoadedTrial, Method};
 use acinonyx::ReconstructOptions;
+use acinonyx::{ArrayCamera, ArrayPose, ArrayTrial, DistortionModel, LoadedTrial, Method};
 use numpy::PyReadonlyArrayDyn;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -144,11 +144,7 @@ type CameraArg = (
 );
 
 fn mat3(v: &[f64]) -> [[f64; 3]; 3] {
-    [
-        [v[0], v[1], v[2]],
-        [v[3], v[4], v[5]],
-        [v[6], v[7], v[8]],
-    ]
+    [[v[0], v[1], v[2]], [v[3], v[4], v[5]], [v[6], v[7], v[8]]]
 }
 
 fn camera(i: usize, c: CameraArg, n_frames: usize) -> PyResult<ArrayCamera> {
@@ -261,5 +257,7 @@ pub fn reconstruct_arrays(
         image_size: [image_size.0, image_size.1],
         ground_plane_height,
     };
-    solve(py, opts, progress, |o| acinonyx::trial_from_arrays(arrays, o))
+    solve(py, opts, progress, |o| {
+        acinonyx::trial_from_arrays(arrays, o)
+    })
 }

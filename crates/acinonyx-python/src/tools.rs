@@ -94,7 +94,9 @@ impl Prior {
     /// what `reconstruct(prior=...)` reads for this object.
     fn save(&self, path: PathBuf) -> PyResult<()> {
         self.inner.write(&path).map_err(|e| {
-            error(anyhow::Error::from(e).context(format!("writing the prior to {}", path.display())))
+            error(
+                anyhow::Error::from(e).context(format!("writing the prior to {}", path.display())),
+            )
         })?;
         *self.path.lock().unwrap_or_else(|p| p.into_inner()) = Some(path);
         Ok(())
@@ -183,7 +185,10 @@ pub fn evaluate<'py>(
 /// With `out`, also writes `acinonyx track-sim`'s files there.
 #[pyfunction]
 #[pyo3(signature = (options))]
-pub fn track_sim<'py>(py: Python<'py>, options: &Bound<'py, PyDict>) -> PyResult<Bound<'py, PyAny>> {
+pub fn track_sim<'py>(
+    py: Python<'py>,
+    options: &Bound<'py, PyDict>,
+) -> PyResult<Bound<'py, PyAny>> {
     let mut argv = argv_from_kwargs(options)?;
     let out_given = argv.iter().any(|a| a.starts_with("--out="));
     if !out_given {

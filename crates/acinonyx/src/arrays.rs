@@ -39,9 +39,9 @@ impl DistortionModel {
             "fisheye" | "equidistant" => DistortionModel::Fisheye,
             "radtan" | "rad-tan" | "pinhole" | "opencv" => DistortionModel::RadTan,
             "none" => DistortionModel::None,
-            other => bail!(
-                "unknown distortion model `{other}` (expected fisheye, radtan, none or auto)"
-            ),
+            other => {
+                bail!("unknown distortion model `{other}` (expected fisheye, radtan, none or auto)")
+            }
         })
     }
 }
@@ -225,7 +225,12 @@ pub fn trial_from_arrays(a: ArrayTrial, opts: &ReconstructOptions) -> Result<Loa
             for m in 0..nm {
                 let at = (c * nf + f) * nm + m;
                 let (x, y) = (a.points[2 * at], a.points[2 * at + 1]);
-                let here = || format!("points[{c}, {f}, {m}] (camera {name}, frame {}, marker {})", frames[f], a.markers[m]);
+                let here = || {
+                    format!(
+                        "points[{c}, {f}, {m}] (camera {name}, frame {}, marker {})",
+                        frames[f], a.markers[m]
+                    )
+                };
                 let p = match (x.is_nan(), y.is_nan()) {
                     (true, true) => None,
                     (false, false) => {
@@ -280,7 +285,11 @@ pub fn trial_from_arrays(a: ArrayTrial, opts: &ReconstructOptions) -> Result<Loa
             if let ArrayPose::PerFrame { r, t } = &ac.pose {
                 cam.pose = Pose::PerFrame {
                     frames: frames.clone(),
-                    extrinsics: r.iter().zip(t).map(|(r, t)| Extrinsics::new(*r, *t)).collect(),
+                    extrinsics: r
+                        .iter()
+                        .zip(t)
+                        .map(|(r, t)| Extrinsics::new(*r, *t))
+                        .collect(),
                 };
                 cam.validate()
                     .with_context(|| format!("cameras: camera {}", cam.name))?;

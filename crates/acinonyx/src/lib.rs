@@ -33,9 +33,9 @@ pub mod states;
 pub mod trial;
 pub mod uncertainty;
 
+pub use arrays::{trial_from_arrays, ArrayCamera, ArrayPose, ArrayTrial, DistortionModel};
 pub use options::{Method, ReconstructOptions};
 pub use run::{reconstruct, Progress, Reconstruction};
-pub use arrays::{trial_from_arrays, ArrayCamera, ArrayPose, ArrayTrial, DistortionModel};
 pub use trial::{load_skeleton, load_trial, prepare_trial, LoadedTrial};
 
 /// Errors carry their context chain (file, line or field, what was expected); `{:#}` prints it whole.
