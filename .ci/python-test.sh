@@ -12,7 +12,7 @@ venv=$(bash .ci/venv.sh | tail -n 1)
 echo "== the acinonyx binary the Python results are compared with"
 # The test build's binary (.ci/run has just built it: nothing to do then). `cargo build -p acinonyx-cli` would
 # resolve features for the CLI alone and rebuild much of the workspace.
-cargo test --workspace --release --no-run -q 2>&1 | grep -v '^  Executable' || true
+cargo test --workspace --release --no-run -q
 export ACINONYX_BIN="$CARGO_TARGET_DIR/release/acinonyx"
 
 echo "== pip install . ($venv)"
