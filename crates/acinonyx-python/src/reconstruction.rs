@@ -131,8 +131,8 @@ impl Reconstruction {
             for (m, p) in rec.markers.iter().zip(row) {
                 frame.push(*f);
                 marker.push(m.clone());
-                for k in 0..3 {
-                    xyz[k].push(p.map_or(f64::NAN, |p| p[k]));
+                for (k, column) in xyz.iter_mut().enumerate() {
+                    column.push(p.map_or(f64::NAN, |p| p[k]));
                 }
             }
         }
