@@ -1,6 +1,7 @@
 """Type stubs of the compiled module ``acinonyx._native`` (use the package ``acinonyx``)."""
 
 import os
+import pathlib
 from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
@@ -61,7 +62,7 @@ class Prior:
     def save(self, path: Union[str, os.PathLike[str]]) -> None:
         """Write the prior file (atomically)."""
     @property
-    def path(self) -> Optional[str]:
+    def path(self) -> Optional[pathlib.Path]:
         """The file this prior was last loaded from or saved to."""
     def to_json(self) -> str:
         """The prior file's text."""
