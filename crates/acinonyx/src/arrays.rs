@@ -220,16 +220,13 @@ pub fn trial_from_arrays(a: ArrayTrial, opts: &ReconstructOptions) -> Result<Loa
     let mut detections = Vec::with_capacity(nc);
     for (c, name) in names.iter().enumerate() {
         let mut rows = Vec::with_capacity(nf);
-        for f in 0..nf {
+        for (f, frame) in frames.iter().enumerate() {
             let mut row = Vec::with_capacity(nm);
-            for m in 0..nm {
+            for (m, marker) in a.markers.iter().enumerate() {
                 let at = (c * nf + f) * nm + m;
                 let (x, y) = (a.points[2 * at], a.points[2 * at + 1]);
                 let here = || {
-                    format!(
-                        "points[{c}, {f}, {m}] (camera {name}, frame {}, marker {})",
-                        frames[f], a.markers[m]
-                    )
+                    format!("points[{c}, {f}, {m}] (camera {name}, frame {frame}, marker {marker})")
                 };
                 let p = match (x.is_nan(), y.is_nan()) {
                     (true, true) => None,
