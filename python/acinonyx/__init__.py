@@ -84,7 +84,8 @@ def reconstruct(
         trial_dir: the trial folder.
         start, end: first and last video frame (inclusive); default the frames with data.
         cameras: camera names to use (one = monocular), a list or ``"cam1,cam3"``; default all.
-        method: ``"fte"`` (full trajectory estimation) or ``"tri"`` (AcinoSet's pairwise triangulation).
+        method: ``"fte"`` (full trajectory estimation), ``"tri"`` (AcinoSet's pairwise triangulation) or
+            ``"physics"`` (the FTE solution, then contacts and the physics stage).
         prior: a prior file (``acinonyx prior train``, :func:`train_prior`) or a saved :class:`Prior`.
         skeleton: ``"acinoset"``, ``"cheetah-24"`` or a .toml/.json skeleton file; default
             metadata.json's, else acinoset.
