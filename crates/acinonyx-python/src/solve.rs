@@ -54,14 +54,18 @@ pub fn options_from_dict(d: &Bound<'_, PyDict>) -> PyResult<ReconstructOptions> 
                     get!(Vec<String>, "a list of camera names")
                 })
             }
-            "method" => o.method = match get!(String, "\"fte\", \"tri\" or \"physics\"").as_str() {
-                "fte" => Method::Fte,
-                "tri" => Method::Tri,
-                "physics" => Method::Physics,
-                other => return Err(bad(format!(
+            "method" => {
+                o.method = match get!(String, "\"fte\", \"tri\" or \"physics\"").as_str() {
+                    "fte" => Method::Fte,
+                    "tri" => Method::Tri,
+                    "physics" => Method::Physics,
+                    other => {
+                        return Err(bad(format!(
                     "method: unknown method `{other}` (expected \"fte\", \"tri\" or \"physics\")"
-                ))),
-            },
+                )))
+                    }
+                }
+            }
             "prior" => o.prior = Some(get!(PathBuf, "a prior file path")),
             "skeleton" => o.skeleton = Some(get!(String, "a skeleton name or file")),
             "animal" => o.animal = Some(get!(String, "an animal name")),
