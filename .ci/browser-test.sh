@@ -17,4 +17,5 @@ if [ -z "$bin" ]; then
   exit 0
 fi
 echo "browser: $("$bin" --version 2>/dev/null || echo "$bin")"
-ACINONYX_CHROMIUM="$bin" cargo test --release -p acinonyx-report --test browser -- --ignored --nocapture
+# --workspace: the same feature set as the workspace test build, so nothing is compiled again.
+ACINONYX_CHROMIUM="$bin" cargo test --workspace --release --test browser -- --ignored --nocapture

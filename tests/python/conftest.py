@@ -27,6 +27,16 @@ def without_timings(value):
     return value
 
 
+REPORT_DATA_TAG = b'<script id="data" type="application/json">'
+
+
+def report_parts(page):
+    """report.html as (the page around its embedded data, the data without wall-clock times)."""
+    start = page.index(REPORT_DATA_TAG) + len(REPORT_DATA_TAG)
+    end = page.index(b"</script>", start)
+    return page[:start] + page[end:], without_timings(json.loads(page[start:end]))
+
+
 def folder_files(path):
     return sorted(p.name for p in pathlib.Path(path).iterdir())
 
@@ -39,6 +49,9 @@ def assert_same_outputs(cli_dir, py_dir):
         b = (pathlib.Path(py_dir) / name).read_bytes()
         if name == "summary.json":
             assert without_timings(json.loads(a)) == without_timings(json.loads(b))
+        elif name == "report.html":
+            # The page embeds the summary: its data is compared without the times, the rest byte for byte.
+            assert report_parts(a) == report_parts(b), "report.html differs between the CLI and Python"
         else:
             assert a == b, f"{name} differs between the CLI and Python"
 
