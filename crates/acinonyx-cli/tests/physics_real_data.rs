@@ -5,35 +5,17 @@
 //!   m·a_COM = Σ GRF + m·g with a_COM by central differences of com.csv and the forces of grf.csv,
 //!   RMS ≤ 0.15 body weights on every trial;
 //! * the mean MPE / MPJPE / CVE against the multi-view ground truth, printed beside the paper's
-//!   physics-based means on the same trials and required below them;
+//!   physics-based means on the same trials and held to regression bounds of the defaults;
 //! * torques and vertical GRF against `paper_physics_based.json`: correlation and scale per DOF and
 //!   foot, printed (BENCHMARKS.md keeps the table);
 //! * a contact file naming an unknown foot or frames outside the trial is an error and writes nothing.
 
+mod shared_data;
+
+use shared_data::{data, run};
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
-
-fn data() -> PathBuf {
-    std::env::var_os("ACINONYX_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data"))
-        })
-}
-
-fn run(args: &[&str]) -> String {
-    let out = Command::new(env!("CARGO_BIN_EXE_acinonyx"))
-        .args(args)
-        .output()
-        .expect("run acinonyx");
-    assert!(
-        out.status.success(),
-        "acinonyx {args:?} failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
 
 fn read_json(p: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()

@@ -2,30 +2,9 @@
 //! with `-- --ignored`).
 
 mod common;
+mod shared_data;
 
-use std::path::PathBuf;
-use std::process::Command;
-
-fn data() -> PathBuf {
-    std::env::var_os("ACINONYX_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data"))
-        })
-}
-
-fn run(args: &[&str]) -> String {
-    let out = Command::new(env!("CARGO_BIN_EXE_acinonyx"))
-        .args(args)
-        .output()
-        .expect("run acinonyx");
-    assert!(
-        out.status.success(),
-        "acinonyx {args:?} failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
+use shared_data::{data, run};
 
 /// `acinonyx evaluate --json` of the reconstruction in `out` against the trial's multi-view reference.
 fn evaluate(trial: &std::path::Path, out: &std::path::Path) -> serde_json::Value {
