@@ -72,6 +72,13 @@ def reconstruct(
     no_pose_prior: bool = False,
     no_motion_prior: bool = False,
     init_states: Optional[PathLike] = None,
+    mono_depth: str = "trunk",
+    ground_sigma: Optional[Tuple[float, float]] = None,
+    contacts: Optional[PathLike] = None,
+    ground_height: Optional[float] = None,
+    physics_iterations: Optional[int] = None,
+    track: Optional[int] = None,
+    calibration_units: str = "mm",
     progress: Optional[Progress] = None,
 ) -> Reconstruction:
     """Reconstruct a trial folder, as ``acinonyx reconstruct TRIAL`` does.
@@ -92,13 +99,25 @@ def reconstruct(
         animal: animal whose link parameters cheetah-24 uses; default metadata.json's.
         fps: frame rate (Hz) when metadata.json has none.
         likelihood: points at or below this DeepLabCut likelihood are ignored.
-        max_iterations: the solve's iteration budget (default 100 with several cameras, 25 with one, 20
-            with one and the pose prior).
+        max_iterations: the solve's iteration cap (default 500, a safety cap: solves stop on
+            convergence well before it).
         outlier_px: for points without likelihood: after a first solve, drop those reprojecting farther
             (px) and solve again.
         side_slip: with one camera, σ (m/s) of the no-side-slip term; 0 = off; default 1.
         no_pose_prior, no_motion_prior: with a prior, leave that term out.
         init_states: warm start from a states.csv instead of the data-driven initialisation.
+        mono_depth: with one camera, the apparent lengths that place the initialisation in depth:
+            ``"trunk"`` (default) or ``"segments"`` (every rigid segment).
+        ground_sigma: with one camera, ``(below, above)``: σ (m) of the ground term below and above the
+            ground plane; default off.
+        contacts: ``method="physics"``: a contact schedule (the paper's contact JSON) instead of
+            detecting it.
+        ground_height: ``method="physics"``: the ground plane's height (m); default metadata.json's,
+            else estimated from the kinematic solution's feet.
+        physics_iterations: ``method="physics"``: the physics solve's iteration cap.
+        track: the track of SLEAP analysis files to read (default 0, the first).
+        calibration_units: the unit of a calibration.toml's translations: ``"mm"`` (Anipose, the
+            default) or ``"m"`` (Pose2Sim).
         progress: called as ``progress(iteration, max_iterations, cost)`` after every solver iteration
             (with the GIL held); an exception it raises is raised when the solve returns.
 
@@ -121,6 +140,13 @@ def reconstruct(
         no_pose_prior=no_pose_prior,
         no_motion_prior=no_motion_prior,
         init_states=init_states,
+        mono_depth=mono_depth,
+        ground_sigma=None if ground_sigma is None else (float(ground_sigma[0]), float(ground_sigma[1])),
+        contacts=contacts,
+        ground_height=ground_height,
+        physics_iterations=physics_iterations,
+        track=track,
+        calibration_units=calibration_units,
     )
     return _native.reconstruct(os.fspath(trial_dir), options, progress)
 
@@ -198,6 +224,11 @@ def reconstruct_arrays(
     no_pose_prior: bool = False,
     no_motion_prior: bool = False,
     init_states: Optional[PathLike] = None,
+    mono_depth: str = "trunk",
+    ground_sigma: Optional[Tuple[float, float]] = None,
+    contacts: Optional[PathLike] = None,
+    ground_height: Optional[float] = None,
+    physics_iterations: Optional[int] = None,
     progress: Optional[Progress] = None,
 ) -> Reconstruction:
     """Reconstruct 2-D points held in arrays: the same solve as :func:`reconstruct` on a folder holding
@@ -220,7 +251,8 @@ def reconstruct_arrays(
         first_frame: video frame number of the points' first frame.
         ground_plane_height: height of the ground plane (m); default 0.
         start, end, method, prior, max_iterations, outlier_px, side_slip, no_pose_prior,
-        no_motion_prior, init_states, progress: as for :func:`reconstruct`.
+        no_motion_prior, init_states, mono_depth, ground_sigma, contacts, ground_height,
+        physics_iterations, progress: as for :func:`reconstruct`.
 
     Raises:
         AcinonyxError: arrays of the wrong shape, non-finite calibrations, points far outside the
@@ -260,6 +292,11 @@ def reconstruct_arrays(
         no_pose_prior=no_pose_prior,
         no_motion_prior=no_motion_prior,
         init_states=init_states,
+        mono_depth=mono_depth,
+        ground_sigma=None if ground_sigma is None else (float(ground_sigma[0]), float(ground_sigma[1])),
+        contacts=contacts,
+        ground_height=ground_height,
+        physics_iterations=physics_iterations,
     )
     return _native.reconstruct_arrays(
         pts,

@@ -40,11 +40,17 @@ class Reconstruction:
     def reprojection(self) -> Dict[str, npt.NDArray[Any]]:
         """Reprojection errors of the used observations: arrays ``camera``, ``marker`` (indices), ``px``."""
     @property
-    def torques(self) -> Optional[npt.NDArray[np.float64]]:
-        """Joint torques when the reconstruction computed them, else None."""
+    def torques(self) -> Optional[Dict[str, Any]]:
+        """Joint torques of ``method="physics"``, else None: ``frames`` (int64), ``names`` (one per motor
+        axis), ``values`` (frames × names, N·m)."""
     @property
-    def grf(self) -> Optional[npt.NDArray[np.float64]]:
-        """Ground reaction forces when the reconstruction computed them, else None."""
+    def grf(self) -> Optional[Dict[str, Any]]:
+        """Ground reaction forces of ``method="physics"``, else None: ``frames``, ``feet``, ``force``
+        (frames × feet × 3, N, world frame), ``in_contact`` (frames × feet, bool)."""
+    @property
+    def com(self) -> Optional[Dict[str, npt.NDArray[np.float64]]]:
+        """Centre of mass for a skeleton with inertias, else None: ``position`` (frames × 3, m),
+        ``velocity`` (frames × 3, m/s; NaN in the last frame)."""
     @property
     def summary(self) -> Dict[str, Any]:
         """Everything summary.json holds."""

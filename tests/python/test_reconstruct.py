@@ -130,3 +130,64 @@ def test_lily_arrays_equal_folder(data_dir):
     assert same_array(arrays.positions, folder.positions)
     assert same_array(arrays.states, folder.states)
     assert not math.isnan(arrays.summary["reprojection_px"]["median"])
+
+
+def read_rows(path):
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_physics_equals_cli_and_exposes_kinetics(data_dir, run_cli, tmp_path):
+    """A short physics run: the same files as the CLI's, and `.torques`, `.grf`, `.com` hold their numbers."""
+    trial = data_dir / "testset" / "2019_03_07_phantom_run"
+    budget = dict(max_iterations=20, physics_iterations=8)
+    run_cli(
+        "reconstruct", trial, "--method", "physics", "--max-iterations", 20, "--physics-iterations", 8,
+        "--out", tmp_path / "cli",
+    )
+    rec = acinonyx.reconstruct(trial, method="physics", **budget)
+    rec.write(tmp_path / "py")
+    assert_same_outputs(tmp_path / "cli", tmp_path / "py")
+
+    tq = rec.torques
+    rows = read_rows(tmp_path / "cli" / "torques.csv")
+    assert tq["values"].shape == (len(rows), len(tq["names"])) and len(tq["names"]) > 0
+    assert [int(r["frame"]) for r in rows] == list(tq["frames"])
+    assert list(rows[0].keys())[1:] == tq["names"]
+    np.testing.assert_array_equal(tq["values"], [[float(r[n]) for n in tq["names"]] for r in rows])
+
+    grf = rec.grf
+    rows = read_rows(tmp_path / "cli" / "grf.csv")
+    nf = len(grf["feet"])
+    assert grf["force"].shape == (len(grf["frames"]), nf, 3) and nf > 0
+    assert grf["in_contact"].dtype == np.bool_ and grf["in_contact"].any()
+    for i, r in enumerate(rows):
+        row, foot = divmod(i, nf)
+        assert int(r["frame"]) == grf["frames"][row] and r["foot"] == grf["feet"][foot]
+        assert [float(r[k]) for k in ("fx", "fy", "fz")] == list(grf["force"][row, foot])
+        assert (r["in_contact"] == "1") == bool(grf["in_contact"][row, foot])
+
+    com = rec.com
+    rows = read_rows(tmp_path / "cli" / "com.csv")
+    assert com["position"].shape == (len(rows), 3)
+    np.testing.assert_array_equal(com["position"], [[float(r[k]) for k in "xyz"] for r in rows])
+    assert np.isnan(com["velocity"][-1]).all() and np.isfinite(com["velocity"][:-1]).all()
+
+
+def test_new_keywords_reach_the_solver(demo):
+    """The monocular and input keywords are options of the library, not ignored: a bad value is its error."""
+    with pytest.raises(acinonyx.AcinonyxError, match="mono_depth"):
+        acinonyx.reconstruct(demo / "trial", mono_depth="volume")
+    with pytest.raises(acinonyx.AcinonyxError, match="--ground-sigma"):
+        acinonyx.reconstruct(demo / "trial", ground_sigma=(0.0, 0.1))
+    with pytest.raises(acinonyx.AcinonyxError, match="calibration_units"):
+        acinonyx.reconstruct(demo / "trial", calibration_units="inch")
+    with pytest.raises(acinonyx.AcinonyxError, match="--contacts applies to --method physics only"):
+        acinonyx.reconstruct(demo / "trial", contacts="contacts.json")
+    # One camera with the ground term and segment depths: a different solution from the default's.
+    plain = acinonyx.reconstruct(demo / "trial", cameras=["cam1"], max_iterations=5)
+    varied = acinonyx.reconstruct(
+        demo / "trial", cameras=["cam1"], max_iterations=5, mono_depth="segments", ground_sigma=(0.01, 0.5)
+    )
+    assert plain.positions.shape == varied.positions.shape
+    assert not np.array_equal(plain.positions, varied.positions, equal_nan=True)

@@ -88,16 +88,58 @@ impl Reconstruction {
         Ok(d)
     }
 
-    /// Joint torques: not computed by this reconstruction (None).
+    /// Joint torques of a physics run (`method="physics"`), else None: a dict with `frames` (int64, the
+    /// frames that carry the equations of motion: all but the first and the last), `names` (one per
+    /// motor axis, torques.csv's columns) and `values` (frames × names, N·m).
     #[getter]
-    fn torques(&self) -> Option<Py<PyAny>> {
-        None
+    fn torques<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let Some(k) = &self.inner.kinetics else {
+            return Ok(None);
+        };
+        let d = PyDict::new(py);
+        d.set_item("frames", PyArray1::from_slice(py, &k.frames))?;
+        d.set_item("names", k.torque_names.clone())?;
+        let n = k.torque_names.len();
+        let values = Array2::from_shape_fn((k.torques.len(), n), |(r, c)| k.torques[r][c]);
+        d.set_item("values", values.into_pyarray(py))?;
+        Ok(Some(d))
     }
 
-    /// Ground reaction forces: not computed by this reconstruction (None).
+    /// Ground reaction forces of a physics run, else None: a dict with `frames` (int64), `feet` (names),
+    /// `force` (frames × feet × 3, world frame, N) and `in_contact` (frames × feet, bool): grf.csv's
+    /// content.
     #[getter]
-    fn grf(&self) -> Option<Py<PyAny>> {
-        None
+    fn grf<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let Some(k) = &self.inner.kinetics else {
+            return Ok(None);
+        };
+        let d = PyDict::new(py);
+        d.set_item("frames", PyArray1::from_slice(py, &k.frames))?;
+        d.set_item("feet", k.feet.clone())?;
+        let (rows, n) = (k.grf.len(), k.feet.len());
+        let force = Array3::from_shape_fn((rows, n, 3), |(r, f, c)| k.grf[r][f][c]);
+        d.set_item("force", force.into_pyarray(py))?;
+        let stance = Array2::from_shape_fn((rows, n), |(r, f)| k.stance[r][f]);
+        d.set_item("in_contact", stance.into_pyarray(py))?;
+        Ok(Some(d))
+    }
+
+    /// The centre of mass (com.csv) for a skeleton with inertial parameters, else None: a dict with
+    /// `position` (frames × 3, m) and `velocity` (frames × 3, m/s, forward differences; NaN in the last
+    /// frame).
+    #[getter]
+    fn com<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let Some(c) = &self.inner.com else {
+            return Ok(None);
+        };
+        let d = PyDict::new(py);
+        let pos = Array2::from_shape_fn((c.position.len(), 3), |(f, k)| c.position[f][k]);
+        let vel = Array2::from_shape_fn((c.velocity.len(), 3), |(f, k)| {
+            c.velocity[f].map_or(f64::NAN, |v| v[k])
+        });
+        d.set_item("position", pos.into_pyarray(py))?;
+        d.set_item("velocity", vel.into_pyarray(py))?;
+        Ok(Some(d))
     }
 
     /// Everything summary.json holds, as a dict.

@@ -27,6 +27,13 @@ pub const OPTION_NAMES: &[&str] = &[
     "no_pose_prior",
     "no_motion_prior",
     "init_states",
+    "mono_depth",
+    "ground_sigma",
+    "track",
+    "calibration_units",
+    "contacts",
+    "ground_height",
+    "physics_iterations",
 ];
 
 /// The library's options from a dict of keyword arguments; `None` values keep the CLI's defaults. Values
@@ -77,6 +84,38 @@ pub fn options_from_dict(d: &Bound<'_, PyDict>) -> PyResult<ReconstructOptions> 
             "no_pose_prior" => o.no_pose_prior = get!(bool, "True or False"),
             "no_motion_prior" => o.no_motion_prior = get!(bool, "True or False"),
             "init_states" => o.init_states = Some(get!(PathBuf, "a states.csv path")),
+            "mono_depth" => {
+                o.mono_depth = match get!(String, "\"trunk\" or \"segments\"").as_str() {
+                    "trunk" => acinonyx::MonocularDepth::Trunk,
+                    "segments" => acinonyx::MonocularDepth::Segments,
+                    other => return Err(bad(format!(
+                        "mono_depth: unknown value `{other}` (expected \"trunk\" or \"segments\")"
+                    ))),
+                }
+            }
+            "ground_sigma" => {
+                o.ground = Some(get!(
+                    (f64, f64),
+                    "two σ (m): below and above the ground plane"
+                ))
+            }
+            "track" => o.track = Some(get!(usize, "a SLEAP track index ≥ 0")),
+            "calibration_units" => {
+                o.calibration_units = match get!(String, "\"mm\" or \"m\"").as_str() {
+                    "mm" => acinonyx::CalibrationUnits::Mm,
+                    "m" => acinonyx::CalibrationUnits::M,
+                    other => {
+                        return Err(bad(format!(
+                            "calibration_units: unknown unit `{other}` (expected \"mm\" or \"m\")"
+                        )))
+                    }
+                }
+            }
+            "contacts" => o.contacts = Some(get!(PathBuf, "a contact JSON path")),
+            "ground_height" => o.ground_height = Some(get!(f64, "a height (m)")),
+            "physics_iterations" => {
+                o.physics_iterations = Some(get!(usize, "a number of iterations ≥ 1"))
+            }
             _ => {
                 return Err(bad(format!(
                     "unknown option `{key}` (expected one of {})",

@@ -38,6 +38,7 @@ pub mod states;
 pub mod trial;
 pub mod uncertainty;
 
+pub use acinonyx_fte::MonocularDepth;
 pub use acinonyx_io::CalibrationUnits;
 pub use arrays::{trial_from_arrays, ArrayCamera, ArrayPose, ArrayTrial, DistortionModel};
 pub use batch::{run_batch, BatchEvent, BatchOptions, BatchSummary, Shard, Status, TrialRow};
