@@ -73,6 +73,7 @@ def reconstruct(
     no_motion_prior: bool = False,
     init_states: Optional[PathLike] = None,
     mono_depth: str = "trunk",
+    mono_headings: Optional[bool] = None,
     ground_sigma: Optional[Tuple[float, float]] = None,
     contacts: Optional[PathLike] = None,
     ground_height: Optional[float] = None,
@@ -108,6 +109,10 @@ def reconstruct(
         init_states: warm start from a states.csv instead of the data-driven initialisation.
         mono_depth: with one camera, the apparent lengths that place the initialisation in depth:
             ``"trunk"`` (default) or ``"segments"`` (every rigid segment).
+        mono_headings: with one camera, solve a few iterations from every start of the
+            initialisation (the image motion's path, its mirror image, the paths at the depths of
+            eight headings around the line of sight) and go on from the lowest objective; ``None`` (default): on without a
+            prior, off with one.
         ground_sigma: with one camera, ``(below, above)``: σ (m) of the ground term below and above the
             ground plane; default off.
         contacts: ``method="physics"``: a contact schedule (the paper's contact JSON) instead of
@@ -141,6 +146,7 @@ def reconstruct(
         no_motion_prior=no_motion_prior,
         init_states=init_states,
         mono_depth=mono_depth,
+        mono_headings=mono_headings,
         ground_sigma=None if ground_sigma is None else (float(ground_sigma[0]), float(ground_sigma[1])),
         contacts=contacts,
         ground_height=ground_height,
@@ -225,6 +231,7 @@ def reconstruct_arrays(
     no_motion_prior: bool = False,
     init_states: Optional[PathLike] = None,
     mono_depth: str = "trunk",
+    mono_headings: Optional[bool] = None,
     ground_sigma: Optional[Tuple[float, float]] = None,
     contacts: Optional[PathLike] = None,
     ground_height: Optional[float] = None,
@@ -251,7 +258,7 @@ def reconstruct_arrays(
         first_frame: video frame number of the points' first frame.
         ground_plane_height: height of the ground plane (m); default 0.
         start, end, method, prior, max_iterations, outlier_px, side_slip, no_pose_prior,
-        no_motion_prior, init_states, mono_depth, ground_sigma, contacts, ground_height,
+        no_motion_prior, init_states, mono_depth, mono_headings, ground_sigma, contacts, ground_height,
         physics_iterations, progress: as for :func:`reconstruct`.
 
     Raises:
@@ -293,6 +300,7 @@ def reconstruct_arrays(
         no_motion_prior=no_motion_prior,
         init_states=init_states,
         mono_depth=mono_depth,
+        mono_headings=mono_headings,
         ground_sigma=None if ground_sigma is None else (float(ground_sigma[0]), float(ground_sigma[1])),
         contacts=contacts,
         ground_height=ground_height,

@@ -243,6 +243,7 @@ pub fn run(a: &DemoArgs) -> Result<()> {
                 track: None,
                 calibration_units: Units::Mm,
                 mono_depth: crate::MonoDepth::Trunk,
+                mono_headings: crate::Switch::Auto,
                 ground_sigma: None,
                 contacts: None,
                 ground_height: None,

@@ -174,6 +174,13 @@ struct RunArgs {
     /// With one camera: the apparent lengths that place the initialisation in depth.
     #[arg(long, value_enum, default_value_t = MonoDepth::Trunk)]
     mono_depth: MonoDepth,
+    /// With one camera: solve the full problem for a few iterations from every start of the
+    /// initialisation — the path of the image motion's heading, its mirror image, and the paths at the
+    /// depths the trunk's foreshortening gives for eight headings around the line of sight (towards,
+    /// away, across, oblique) — and go on from the lowest objective. `auto`: on
+    /// without --prior, off with it (the prior already carries the heading; measured in BENCHMARKS.md).
+    #[arg(long, value_enum, default_value_t = Switch::Auto)]
+    mono_headings: Switch,
     /// With one camera: the ground term — the lowest foot of each frame near the ground plane
     /// (metadata.json's ground_plane_height, else 0), never below it: σ below and above the plane in m,
     /// e.g. `0.03,0.15`. Default: off.
@@ -214,6 +221,25 @@ enum MonoDepth {
     Trunk,
     /// The trunk and every rigid segment: each bounds the depth from above.
     Segments,
+}
+
+/// An option that is on, off, or decided by the other options.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum Switch {
+    /// Decided by the other options (see the option's help).
+    Auto,
+    On,
+    Off,
+}
+
+impl From<Switch> for Option<bool> {
+    fn from(s: Switch) -> Self {
+        match s {
+            Switch::Auto => None,
+            Switch::On => Some(true),
+            Switch::Off => Some(false),
+        }
+    }
 }
 
 fn main() {
@@ -270,6 +296,7 @@ impl RunArgs {
                 MonoDepth::Trunk => acinonyx_fte::MonocularDepth::Trunk,
                 MonoDepth::Segments => acinonyx_fte::MonocularDepth::Segments,
             },
+            mono_headings: self.mono_headings.into(),
             ground: self.ground_sigma,
             track: self.track,
             calibration_units: match self.calibration_units {

@@ -108,3 +108,20 @@ pub fn initialise(
         Ok((monocular_init(input, opts, &zp, &t)?, None))
     }
 }
+
+/// The starts a caller may solve the full problem from, best first: with one camera and
+/// [`Options::monocular_headings`], one per start of the monocular initialisation's rigid-trunk fit
+/// (the image motion's heading, its mirror image, and the headings around the line of sight), ordered
+/// by that fit's objective; otherwise only [`initialise`]'s.
+pub fn initial_candidates(input: &Input, opts: &Options) -> Result<Vec<Vec<Vec<f64>>>, FteError> {
+    if input.cameras.len() == 1 && opts.monocular_headings {
+        input.validate()?;
+        let sk = &input.skeleton;
+        let zp = zero_pose(sk)?;
+        let t: Vec<f64> = input.frames.iter().map(|&f| f as f64).collect();
+        let starts = crate::monocular::monocular_starts(input, opts, &zp, &t)?;
+        Ok(starts.into_iter().map(|(_, q)| q).collect())
+    } else {
+        Ok(vec![initialise(input, opts)?.0])
+    }
+}

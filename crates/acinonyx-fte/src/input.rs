@@ -38,6 +38,12 @@ pub struct Options {
     pub monocular_side_slip: Option<f64>,
     /// Which apparent lengths place a monocular initialisation in depth.
     pub monocular_depth: MonocularDepth,
+    /// Monocular initialisation: also start the rigid-trunk fit from the headings towards, away from,
+    /// across and oblique to the line of sight (not only from the path's own heading and its mirror
+    /// image). [`initialise`](crate::initialise) keeps the lowest rigid-fit objective;
+    /// [`initial_candidates`](crate::initial_candidates) returns every start, for a caller that
+    /// races them on the full problem.
+    pub monocular_headings: bool,
     /// The ground term of monocular reconstructions ([`problem::GroundContact`](crate::problem::GroundContact)
     /// on the ground plane `Input::ground_z`): `(σ_below, σ_above)` in m, `None`: off.
     pub monocular_ground: Option<(f64, f64)>,
@@ -67,6 +73,7 @@ impl Default for Options {
             },
             monocular_side_slip: Some(DEFAULT_SIDE_SLIP_SIGMA),
             monocular_depth: MonocularDepth::default(),
+            monocular_headings: false,
             monocular_ground: None,
         }
     }

@@ -37,7 +37,7 @@ mod zero_pose;
 
 pub use build::{build, FteProblem};
 pub use evaluate::{acinoset_objective, reprojection_errors, stats, without_gross_outliers};
-pub use init::initialise;
+pub use init::{initial_candidates, initialise};
 pub use input::{
     default_max_iterations, FteError, Input, MonocularDepth, Options, DEFAULT_MAX_ITERATIONS,
     DEFAULT_SIDE_SLIP_SIGMA,

@@ -136,6 +136,19 @@ pub(crate) fn monocular_init(
     zp: &ZeroPose,
     t: &[f64],
 ) -> Result<Vec<Vec<f64>>, FteError> {
+    let mut starts = monocular_starts(input, opts, zp, t)?;
+    Ok(starts.swap_remove(0).1)
+}
+
+/// Every start of [`monocular_init`]'s step 2, best first: (the rigid-trunk fit's objective, the
+/// coordinates per frame). With [`Options::monocular_headings`] these include the eight headings
+/// around the line of sight, for a caller that solves the full problem from several of them.
+pub(crate) fn monocular_starts(
+    input: &Input,
+    opts: &Options,
+    zp: &ZeroPose,
+    t: &[f64],
+) -> Result<Vec<(f64, Vec<Vec<f64>>)>, FteError> {
     let sk = &input.skeleton;
     let nf = input.n_frames();
     let cam = &input.cameras[0];
@@ -184,9 +197,9 @@ pub(crate) fn monocular_init(
         return Err(fail());
     }
     let tt: Vec<f64> = obs.iter().map(|o| o.0).collect();
-    let mut heading: Option<f64> = None;
-    let mut lines: Vec<(f64, f64)> = vec![];
-    for _round in 0..3 {
+    // The straight path (x, y, z lines in time) of the trunk marker at the depths the trunk's apparent
+    // length gives for a trunk pointing along `heading` (None: square to the line of sight).
+    let path_lines = |heading: Option<f64>| -> Result<Vec<(f64, f64)>, FteError> {
         let z_trunk: Vec<f64> = obs
             .iter()
             .map(|(_, _, d, ell, _)| {
@@ -223,10 +236,15 @@ pub(crate) fn monocular_init(
                 [0, 1, 2].map(|k| c[k] + z * d[k])
             })
             .collect();
-        lines = (0..3)
+        (0..3)
             .map(|k| robust_line(&tt, &pts.iter().map(|p| p[k]).collect::<Vec<_>>()))
             .collect::<Option<_>>()
-            .ok_or_else(fail)?;
+            .ok_or_else(fail)
+    };
+    let mut heading: Option<f64> = None;
+    let mut lines: Vec<(f64, f64)> = vec![];
+    for _round in 0..3 {
+        lines = path_lines(heading)?;
         heading = Some(lines[1].1.atan2(lines[0].1));
     }
     let h0 = heading.expect("three rounds");
@@ -263,10 +281,28 @@ pub(crate) fn monocular_init(
             .collect();
         starts.push((h1, mirrored));
     }
-    // (objective, [x, y, z, ψ] per frame, path) of the best start.
-    type Start = (f64, Vec<Vec<f64>>, Vec<[f64; 3]>);
+    if opts.monocular_headings {
+        // Headings the path's own fixed point may have missed: towards, away from and across the
+        // line of sight and the four obliques between, each with the path its foreshortening gives
+        // (the trunk's apparent length at that heading); those within 20° of a start already made
+        // are left out.
+        let phi = los[1].atan2(los[0]);
+        for k in 0..8 {
+            let h = phi + k as f64 * std::f64::consts::FRAC_PI_4;
+            let near =
+                |a: f64| (h - a).sin().abs() < 20f64.to_radians().sin() && (h - a).cos() > 0.0;
+            if starts.iter().any(|(a, _)| near(*a)) {
+                continue;
+            }
+            let l = path_lines(Some(h))?;
+            let path: Vec<[f64; 3]> = (0..nf)
+                .map(|f| [0, 1, 2].map(|k| l[k].0 + l[k].1 * t[f]))
+                .collect();
+            starts.push((h, path));
+        }
+    }
     // The starts are independent small solves on the same terms: one per core, compared in their
-    // fixed order.
+    // fixed order (a stable sort keeps the first of equal objectives first).
     let terms = rigid_trunk_terms(input, opts, zp)?;
     let fits: Vec<(f64, Vec<Vec<f64>>)> = {
         use rayon::prelude::*;
@@ -275,20 +311,23 @@ pub(crate) fn monocular_init(
             .map(|(h, pts)| rigid_trunk_fit(&terms, pts, *h))
             .collect()
     };
-    let mut best: Option<Start> = None;
-    for ((_, pts), (cost, x)) in starts.into_iter().zip(fits) {
-        if best.as_ref().is_none_or(|b| cost < b.0) {
-            best = Some((cost, x, pts));
-        }
-    }
-    let (_, x, pts) = best.expect("at least one start");
     // Heading from the rigid fit; position from the path (the rigid trunk's depth is biased by the
     // spread of its shoulder and hip markers, the long axis's apparent length is not: on the test set's
     // four trials the fitted positions gave a mean MPE of 349 mm, the path's 182 mm).
-    Ok(x.iter()
-        .zip(&pts)
-        .map(|(xf, pf)| placed(sk, zp, xf[3], *pf))
-        .collect())
+    let mut out: Vec<(f64, Vec<Vec<f64>>)> = starts
+        .into_iter()
+        .zip(fits)
+        .map(|((_, pts), (cost, x))| {
+            let q = x
+                .iter()
+                .zip(&pts)
+                .map(|(xf, pf)| placed(sk, zp, xf[3], *pf))
+                .collect();
+            (cost, q)
+        })
+        .collect();
+    out.sort_by(|a, b| a.0.total_cmp(&b.0));
+    Ok(out)
 }
 
 /// The terms of step 2 of [`monocular_init`], whatever its start: each frame's rigid-trunk measurement

@@ -136,3 +136,45 @@ fn monocular_fte_is_bounded() {
     assert!(mpe < 200.0, "MPE {mpe} mm");
     assert!(mpjpe < 40.0, "MPJPE {mpjpe} mm");
 }
+
+#[test]
+fn monocular_candidates_start_with_the_initialisation_and_spread_in_depth() {
+    let (mut input, _) = trial(Synth {
+        seed: 3,
+        ..Default::default()
+    });
+    let cam = 1;
+    input.cameras = Arc::new(vec![input.cameras[cam].clone()]);
+    input.points = vec![input.points.swap_remove(cam)];
+    let plain = Options::default();
+    // Without the switch: one start, the initialisation's own.
+    let one = acinonyx_fte::initial_candidates(&input, &plain).unwrap();
+    let (q0, _) = acinonyx_fte::initialise(&input, &plain).unwrap();
+    assert_eq!(one, vec![q0.clone()]);
+    // With it: the best rigid-trunk start first (the same as the initialisation with the switch), and
+    // paths at the depths the trunk's foreshortening gives for headings around the line of sight: the
+    // middle frame's trunk marker at distances from the camera that differ by more than 20 %.
+    let opts = Options {
+        monocular_headings: true,
+        ..Default::default()
+    };
+    let many = acinonyx_fte::initial_candidates(&input, &opts).unwrap();
+    assert!(many.len() >= 6, "{} starts", many.len());
+    assert_eq!(many[0], acinonyx_fte::initialise(&input, &opts).unwrap().0);
+    let sk = &input.skeleton;
+    let trunk = sk.marker_index("spine").unwrap();
+    let mid = input.frames.len() / 2;
+    let centre = input.extrinsics(mid).unwrap()[0].centre();
+    let depths: Vec<f64> = many
+        .iter()
+        .map(|q| {
+            let m = sk.markers(&q[mid])[trunk];
+            ((m[0] - centre[0]).powi(2) + (m[1] - centre[1]).powi(2) + (m[2] - centre[2]).powi(2))
+                .sqrt()
+        })
+        .collect();
+    let (lo, hi) = depths
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(l, h), d| (l.min(*d), h.max(*d)));
+    assert!(hi > 1.2 * lo, "depths {depths:?} differ by less than 20 %");
+}

@@ -28,6 +28,7 @@ pub const OPTION_NAMES: &[&str] = &[
     "no_motion_prior",
     "init_states",
     "mono_depth",
+    "mono_headings",
     "ground_sigma",
     "track",
     "calibration_units",
@@ -88,11 +89,14 @@ pub fn options_from_dict(d: &Bound<'_, PyDict>) -> PyResult<ReconstructOptions> 
                 o.mono_depth = match get!(String, "\"trunk\" or \"segments\"").as_str() {
                     "trunk" => acinonyx::MonocularDepth::Trunk,
                     "segments" => acinonyx::MonocularDepth::Segments,
-                    other => return Err(bad(format!(
+                    other => {
+                        return Err(bad(format!(
                         "mono_depth: unknown value `{other}` (expected \"trunk\" or \"segments\")"
-                    ))),
+                    )))
+                    }
                 }
             }
+            "mono_headings" => o.mono_headings = Some(get!(bool, "True or False")),
             "ground_sigma" => {
                 o.ground = Some(get!(
                     (f64, f64),

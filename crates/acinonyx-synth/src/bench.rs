@@ -60,6 +60,8 @@ pub struct BenchOptions {
     /// Height of the ground plane of the dataset's world frame (m); default per segment its lowest
     /// marker ([`crate::trial::lowest_marker`]).
     pub ground: Option<f64>,
+    /// `--mono-headings` of the monocular runs (`None`: the reconstruction's default).
+    pub mono_headings: Option<bool>,
 }
 
 /// The default geometries: each direction at three (distance, height) pairs spanning 4–15 m and
@@ -168,10 +170,12 @@ fn run_one(
     out: &Path,
     prior: Option<&Path>,
     max_iterations: Option<usize>,
+    mono_headings: Option<bool>,
 ) -> Result<(acinonyx::Reconstruction, f64)> {
     let opts = acinonyx::ReconstructOptions {
         prior: prior.map(Path::to_path_buf),
         max_iterations,
+        mono_headings,
         ..Default::default()
     };
     let t0 = Instant::now();
@@ -456,6 +460,7 @@ pub fn run_benchmark(o: &BenchOptions) -> Result<Vec<RunResult>> {
                     &out,
                     with_prior.then_some(prior_path.as_path()),
                     iters,
+                    o.mono_headings,
                 );
                 let key = RunKey {
                     segment: k,

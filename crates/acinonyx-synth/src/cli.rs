@@ -156,6 +156,10 @@ pub struct BenchArgs {
     /// Height of the dataset's ground plane (m) [default: per segment, its lowest marker].
     #[arg(long)]
     pub ground: Option<f64>,
+    /// `reconstruct --mono-headings` of the monocular runs: `auto` (the default: on without the prior,
+    /// off with it), `on` or `off`.
+    #[arg(long, default_value = "auto", value_parser = ["auto", "on", "off"])]
+    pub mono_headings: String,
     /// Output folder (trials, runs, priors, results.jsonl, table.md).
     #[arg(long)]
     pub out: PathBuf,
@@ -199,6 +203,11 @@ pub fn run(c: &SynthCommand) -> Result<()> {
                 multiview: a.multiview,
                 resume: a.resume,
                 ground: a.ground,
+                mono_headings: match a.mono_headings.as_str() {
+                    "on" => Some(true),
+                    "off" => Some(false),
+                    _ => None,
+                },
             };
             run_benchmark(&o).map(|_| ())
         }

@@ -64,6 +64,11 @@ pub struct ReconstructOptions {
     pub init_states: Option<PathBuf>,
     /// With one camera: the apparent lengths that place the initialisation in depth.
     pub mono_depth: acinonyx_fte::MonocularDepth,
+    /// With one camera: solve the full problem for a few iterations from every start of the
+    /// initialisation (the image motion's path, its mirror image, the paths at the depths of eight
+    /// headings around the line of sight) and continue from the lowest objective. `None` (the default): on without a prior, off
+    /// with one (BENCHMARKS.md, "Monocular heading starts").
+    pub mono_headings: Option<bool>,
     /// With one camera: the ground term's σ below and above the ground plane (m); None = off.
     pub ground: Option<(f64, f64)>,
     /// The track of SLEAP analysis files to read (0 = the first, the default).
@@ -99,6 +104,7 @@ impl Default for ReconstructOptions {
             no_motion_prior: false,
             init_states: None,
             mono_depth: acinonyx_fte::MonocularDepth::default(),
+            mono_headings: None,
             ground: None,
             track: None,
             calibration_units: acinonyx_io::CalibrationUnits::Mm,

@@ -273,6 +273,7 @@ pub(crate) fn physics_stage(
         "build_seconds": build_s,
         "solve_seconds": solve_s,
         "solver_timing": s.timing,
+        "solver_log": s.log.iter().map(|i| json!({"iteration": i.iteration, "cost": i.cost, "damping": i.damping, "accepted": i.accepted, "active_bounds": i.active_bounds})).collect::<Vec<_>>(),
         "options": {
             "eom_weight": popts.eom_weight, "torque_weight": popts.torque_weight,
             "smoothness_weight": popts.smoothness_weight, "pose_weight": if prior.is_some() { popts.pose_weight } else { 0.0 },

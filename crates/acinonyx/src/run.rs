@@ -8,6 +8,10 @@ use anyhow::{bail, Context, Result};
 use serde_json::{json, Value};
 use std::time::Instant;
 
+/// `--mono-headings`: iterations of the full problem each start of the monocular initialisation is
+/// given before the lowest objective goes on to convergence.
+const HEADING_RACE_ITERATIONS: usize = 20;
+
 /// Progress of a running reconstruction, for a progress bar or a callback.
 #[derive(Clone, Debug)]
 pub struct Progress {
@@ -67,6 +71,7 @@ pub fn reconstruct(
         likelihood_threshold: opts.likelihood,
         monocular_side_slip: (opts.side_slip > 0.0).then_some(opts.side_slip),
         monocular_depth: opts.mono_depth,
+        monocular_headings: opts.mono_headings.unwrap_or(opts.prior.is_none()),
         monocular_ground: opts.ground,
         ..Default::default()
     };
@@ -259,11 +264,17 @@ fn fte(
     let t0 = Instant::now();
     let input = &trial.input;
     let skeleton = &trial.skeleton;
+    // With --mono-headings, every start of the monocular initialisation (best first).
+    let mut candidates = vec![];
     let (q0, init_summary) = match &opts.init_states {
         Some(p) => (
             crate::states::read_states(p, skeleton, &input.frames)?,
             None,
         ),
+        None if options.monocular_headings && input.cameras.len() == 1 => {
+            candidates = acinonyx_fte::initial_candidates(input, options)?;
+            (candidates[0].clone(), None)
+        }
         None => acinonyx_fte::initialise(input, options)?,
     };
     let init_s = t0.elapsed().as_secs_f64();
@@ -301,6 +312,43 @@ fn fte(
         );
     }
     add_priors(&mut fp)?;
+    let mut heading_race = None;
+    if candidates.len() > 1 {
+        // Each start solved for a few iterations of the full problem; the lowest objective goes on
+        // to convergence.
+        let race = acinonyx_solver::SolverOptions {
+            max_iterations: HEADING_RACE_ITERATIONS,
+            ..options.solver.clone()
+        };
+        let mut costs = vec![];
+        let mut best: Option<(f64, usize, FteProblem)> = None;
+        for (i, c) in candidates.iter().enumerate() {
+            let mut qc = c.clone();
+            if let Some(pr) = prior.as_ref().filter(|_| seeded) {
+                priors::seed_pose(&mut qc, skeleton, pr)?;
+            }
+            let mut fc = acinonyx_fte::build(input, options, &qc)?;
+            add_priors(&mut fc)?;
+            let sc = fc.problem.solve(&race);
+            let cost = if sc.final_cost.is_finite() {
+                sc.final_cost
+            } else {
+                f64::INFINITY
+            };
+            costs.push(cost);
+            if best.as_ref().is_none_or(|b| cost < b.0) {
+                best = Some((cost, i, fc));
+            }
+        }
+        let (_, chosen, fc) = best.expect("several candidates");
+        fp = fc;
+        heading_race = Some(json!({
+            "starts": candidates.len(),
+            "chosen": chosen,
+            "iterations_each": HEADING_RACE_ITERATIONS,
+            "costs": costs,
+        }));
+    }
     let ts = Instant::now();
     let max = options.solver.max_iterations;
     let mut s = fp.problem.solve_with_callback(&options.solver, |it| {
@@ -360,7 +408,7 @@ fn fte(
         .collect();
     let (m_model, m_meas) =
         acinonyx_fte::acinoset_objective(input, &q, opts.likelihood, &options.loss)?;
-    let sj = json!({
+    let mut sj = json!({
         "method": "fte",
         "prior": opts.prior.as_ref().map(|p| json!({"file": p.display().to_string(), "pose": !opts.no_pose_prior, "motion": !opts.no_motion_prior})),
         "iterations": s.iterations,
@@ -385,5 +433,8 @@ fn fte(
         "residuals": s.num_residuals,
         "solver_log": s.log.iter().map(|i| json!({"iteration": i.iteration, "cost": i.cost, "damping": i.damping, "accepted": i.accepted, "active_bounds": i.active_bounds})).collect::<Vec<_>>(),
     });
+    if let Some(h) = heading_race {
+        sj["heading_race"] = h;
+    }
     Ok(((pos, q, unc_rows), sj))
 }
