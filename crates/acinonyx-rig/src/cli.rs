@@ -1,7 +1,7 @@
 //! Command-line hook for `acinonyx rig …` (the binary wires [`RigArgs`] as a subcommand and calls [`run`]).
 
 use crate::calibrate::{run_calibrate, CalibSettings};
-use crate::simulate::{run_simulate, SimulateSettings};
+use crate::simulate::{run_simulate, CaptureSettings, SimulateSettings};
 use crate::sync::{report_lines, run_sync, SyncSettings, REPORT_FILE};
 use std::path::PathBuf;
 
@@ -53,9 +53,13 @@ pub enum RigCommand {
     },
     /// Simulate a rig recording into DIR: `calibration` (DIR/calibration/ for rig calibrate, the true mount
     /// in DIR/truth/mount.json) or a track-sim scenario (cheetah-25ms-10m, human-5ms-6m, …): the closed
-    /// loop's logs with clock jitter and dropped frames in DIR/logs/, DIR/trial/metadata.json for rig
-    /// sync, the true angle of each video frame in DIR/truth/encoder/cam1.csv, the track-sim metrics in
-    /// DIR/summary.json.
+    /// loop turns the rotating pair (cam1, cam2 on one motor) while a galloping cheetah-24 (a running
+    /// human-14 for human-… scenarios) runs the scenario's path; its logs with clock jitter and dropped
+    /// frames in DIR/logs/; the skeleton's keypoints through each camera's per-frame extrinsics and the
+    /// detection noise model as trials DIR/trial/ (rotating pair, no encoder angles: `rig sync DIR/logs
+    /// --trial DIR/trial`), DIR/static/ (static pair) and DIR/both/ (all four); the truth (positions.csv,
+    /// states.csv, summary.json for `evaluate --reference DIR/truth`, mount.json, encoder/) in DIR/truth/;
+    /// the track-sim and capture metrics in DIR/summary.json.
     Simulate {
         /// `calibration` or a track-sim scenario name.
         #[arg(long)]
@@ -75,8 +79,9 @@ pub enum RigCommand {
         /// Seed.
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        /// Calibration: distance of the motor axis behind the optical centre (mm).
-        #[arg(long, default_value_t = 50.0)]
+        /// Distance of the motor axis behind the (calibration: the; tracker scenarios: cam1's) optical
+        /// centre (mm).
+        #[arg(long, default_value_t = 50.0, allow_negative_numbers = true)]
         lever_arm_mm: f64,
         /// Tracker scenarios: full width of the uniform clock jitter on every log stamp (ms).
         #[arg(long, default_value_t = 1.0)]
@@ -84,6 +89,27 @@ pub enum RigCommand {
         /// Tracker scenarios: probability that a frame is dropped.
         #[arg(long, default_value_t = 0.01)]
         drop_rate: f64,
+        /// Tracker scenarios: the rig's calibrations from a cameras.json (data/rotating/cameras.json)
+        /// [default: the built-in copy of its sportCentreNaoya_Ex1 scenes].
+        #[arg(long, value_name = "CAMERAS.json")]
+        rig: Option<PathBuf>,
+        /// Tracker scenarios, with --rig: the recording whose rotating and static scenes to use.
+        #[arg(long, requires = "rig")]
+        rig_recording: Option<String>,
+        /// Tracker scenarios: the subject's skeleton (built-in name or file) [default: cheetah-24, or
+        /// human-14 for human-… scenarios].
+        #[arg(long, value_name = "NAME|FILE")]
+        skeleton: Option<String>,
+        /// Tracker scenarios: a states.csv of the skeleton whose poses (repeated) run the scenario's path
+        /// instead of the built-in gait.
+        #[arg(long, value_name = "STATES.csv")]
+        trajectory: Option<PathBuf>,
+        /// Tracker scenarios: detection noise model file [default: acinonyx-synth's built-in model].
+        #[arg(long)]
+        noise: Option<PathBuf>,
+        /// Tracker scenarios: no detection noise.
+        #[arg(long, conflicts_with = "noise")]
+        no_noise: bool,
         /// track-sim's model options.
         #[command(flatten)]
         model: acinonyx_tracksim::ModelArgs,
@@ -162,6 +188,12 @@ pub fn run(args: &RigArgs) -> anyhow::Result<()> {
             lever_arm_mm,
             clock_jitter_ms,
             drop_rate,
+            rig,
+            rig_recording,
+            skeleton,
+            trajectory,
+            noise,
+            no_noise,
             model,
         } => {
             run_simulate(
@@ -176,6 +208,14 @@ pub fn run(args: &RigArgs) -> anyhow::Result<()> {
                     clock_jitter_ms: *clock_jitter_ms,
                     drop_rate: *drop_rate,
                     model: model.clone(),
+                    capture: CaptureSettings {
+                        rig: rig.clone(),
+                        recording: rig_recording.clone(),
+                        skeleton: skeleton.clone(),
+                        trajectory: trajectory.clone(),
+                        noise: noise.clone(),
+                        no_noise: *no_noise,
+                    },
                 },
             )?;
             println!("rig simulate {scenario}: {}", out.display());

@@ -12,6 +12,8 @@
 //! The CLI wires [`cli::RigArgs`] and calls [`cli::run`].
 
 pub mod calibrate;
+pub mod capture;
 pub mod cli;
+pub mod gait;
 pub mod simulate;
 pub mod sync;

@@ -16,14 +16,20 @@
 //!
 //! The cameras of the calibration scenario are synthetic (1920×1080 fisheye, f = 960 px).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
+use crate::capture::{self, capture, default_rig, mount_json, mounts, read_rig, CaptureSpec};
+use crate::gait::{human14, path_states, Gait, PathSample, HUMAN14_TOML};
 use acinonyx_camera::{Camera, Extrinsics, ModelHint, MotorMount};
+use acinonyx_model::Skeleton;
+use acinonyx_synth::NoiseModel;
 use acinonyx_track::ControllerMode;
 use acinonyx_tracksim::logs::{parse_encoder, parse_timestamps};
 use acinonyx_tracksim::metrics::summarise;
+use acinonyx_tracksim::scenario::{Scenario, Subject};
 use acinonyx_tracksim::sim::simulate;
-use anyhow::{bail, Result};
+use acinonyx_tracksim::sim::TICK_HZ;
+use anyhow::{bail, Context, Result};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};
@@ -49,6 +55,8 @@ pub struct SimulateSettings {
     pub drop_rate: f64,
     /// track-sim's model options.
     pub model: acinonyx_tracksim::ModelArgs,
+    /// Tracker scenarios: the 3-D capture's subject, rig and noise.
+    pub capture: CaptureSettings,
 }
 
 fn stamp(ns: i64) -> String {
@@ -59,8 +67,92 @@ fn stamp(ns: i64) -> String {
     )
 }
 
-/// The files of a tracker scenario (module documentation), names relative to DIR.
-pub fn tracker_files(s: &SimulateSettings) -> Result<Vec<(String, Vec<u8>)>> {
+/// The subject and detection noise of a tracker scenario's 3-D capture.
+#[derive(Clone, Debug, Default)]
+pub struct CaptureSettings {
+    /// A `cameras.json` to read the rig's calibrations from (default: the built-in rig).
+    pub rig: Option<PathBuf>,
+    /// The recording of `rig` whose scenes to use (default [`capture::DEFAULT_RECORDING`]).
+    pub recording: Option<String>,
+    /// Skeleton (built-in name or file; default cheetah-24, human-14 for `human-…` scenarios).
+    pub skeleton: Option<String>,
+    /// A states file of the skeleton whose poses run the path (default: the skeleton's gait).
+    pub trajectory: Option<PathBuf>,
+    /// A noise model file (default: acinonyx-synth's built-in model).
+    pub noise: Option<PathBuf>,
+    /// No detection noise.
+    pub no_noise: bool,
+}
+
+/// The subject's skeleton, how metadata.json names it, the file to ship with the capture (if any) and
+/// its gait.
+fn subject(
+    dir: &Path,
+    s: &SimulateSettings,
+) -> Result<(Skeleton, String, Option<(String, Vec<u8>)>, Gait)> {
+    let c = &s.capture;
+    let default = if s.scenario.starts_with("human") {
+        "human-14"
+    } else {
+        "cheetah-24"
+    };
+    let name = c.skeleton.clone().unwrap_or_else(|| default.into());
+    let (sk, reference, shipped) = if name == "human-14" {
+        let abs = std::path::absolute(dir)
+            .with_context(|| format!("{}: cannot resolve the folder's path", dir.display()))?;
+        (
+            human14(),
+            abs.join("human-14.toml").display().to_string(),
+            Some((
+                "human-14.toml".to_string(),
+                HUMAN14_TOML.as_bytes().to_vec(),
+            )),
+        )
+    } else {
+        (
+            acinonyx_model::skeleton_named(&name, None)?,
+            acinonyx_synth::trial::skeleton_reference(&name)?,
+            None,
+        )
+    };
+    let gait = match (&c.trajectory, sk.name()) {
+        (Some(p), _) => Gait::States(acinonyx_synth::trial::read_states(p, &sk)?.1),
+        (None, "cheetah-24") => Gait::Gallop,
+        (None, "human-14") => Gait::Run,
+        (None, other) => bail!(
+            "skeleton {other}: no built-in gait (cheetah-24 gallops, human-14 runs); give its poses with --trajectory STATES.csv"
+        ),
+    };
+    Ok((sk, reference, shipped, gait))
+}
+
+/// The subject's path at each time, as track-sim integrates it (1200 Hz ticks, linear between ticks).
+pub fn scenario_path(sc: &Scenario, times: &[f64]) -> Vec<PathSample> {
+    let dt = 1.0 / TICK_HZ as f64;
+    let mut sub = Subject::start(sc);
+    let mut k = 0u64;
+    times
+        .iter()
+        .map(|&tf| {
+            while (k + 1) as f64 * dt <= tf {
+                sub.advance(sc, dt);
+                k += 1;
+            }
+            let mut next = sub;
+            next.advance(sc, dt);
+            let a = ((tf - k as f64 * dt) / dt).clamp(0.0, 1.0);
+            PathSample {
+                t: tf,
+                x: sub.x + a * (next.x - sub.x),
+                y: sub.y + a * (next.y - sub.y),
+                heading: sub.heading + a * (next.heading - sub.heading),
+            }
+        })
+        .collect()
+}
+
+/// The files of a tracker scenario (module documentation), names relative to `dir`.
+pub fn tracker_files(dir: &Path, s: &SimulateSettings) -> Result<Vec<(String, Vec<u8>)>> {
     if !(s.clock_jitter_ms.is_finite() && (0.0..=5.0).contains(&s.clock_jitter_ms)) {
         bail!(
             "clock jitter {} ms: expected 0..=5 ms (the frames are 10 ms apart at most 100 fps)",
@@ -70,6 +162,7 @@ pub fn tracker_files(s: &SimulateSettings) -> Result<Vec<(String, Vec<u8>)>> {
     if !(s.drop_rate.is_finite() && (0.0..0.5).contains(&s.drop_rate)) {
         bail!("drop rate {}: expected 0 <= p < 0.5", s.drop_rate);
     }
+    check_lever_arm(s.lever_arm_mm)?;
     let cfg = acinonyx_tracksim::build_config(
         &s.scenario,
         s.controller,
@@ -79,6 +172,30 @@ pub fn tracker_files(s: &SimulateSettings) -> Result<Vec<(String, Vec<u8>)>> {
         &s.model,
         true,
     )?;
+    let (skeleton, skeleton_ref, shipped, gait) = subject(dir, s)?;
+    let rig = match &s.capture.rig {
+        Some(p) => read_rig(
+            p,
+            s.capture
+                .recording
+                .as_deref()
+                .unwrap_or(capture::DEFAULT_RECORDING),
+        )?,
+        None => {
+            if let Some(r) = &s.capture.recording {
+                bail!(
+                    "--rig-recording {r}: needs --rig CAMERAS.json (the built-in rig is {})",
+                    capture::DEFAULT_RECORDING
+                );
+            }
+            default_rig()
+        }
+    };
+    let noise = match (&s.capture.noise, s.capture.no_noise) {
+        (_, true) => NoiseModel::zero(),
+        (Some(p), false) => NoiseModel::read(p)?,
+        (None, false) => NoiseModel::builtin(),
+    };
     let out = simulate(&cfg);
     let summary = summarise(&cfg, &out);
     let logs = out.logs.as_ref().expect("logs recorded");
@@ -91,30 +208,33 @@ pub fn tracker_files(s: &SimulateSettings) -> Result<Vec<(String, Vec<u8>)>> {
             0
         }
     };
-    // Frame stamps: jitter, unpadded nanoseconds, dropped frames.
+    // Frame stamps of both rotating cameras (one capture pipeline: a dropped frame is missing from every
+    // camera's video): jitter per camera, unpadded nanoseconds.
     let frames = parse_timestamps(&logs.timestamps.join("\n"), "sim")?;
-    let mut ts = String::new();
+    let mut ts = [String::new(), String::new()];
     let mut term = String::from("[gstreamer] opening video source\n");
     let mut truth = String::from("frame,angle_rad\n");
-    let mut video = 0i64;
-    let mut last = i64::MIN;
+    let mut last = [i64::MIN; 2];
+    let mut kept = vec![];
     for (k, f) in frames.iter().enumerate() {
-        let ns = (f.t_ns + jitter(&mut rng)).max(last);
-        last = ns;
-        ts.push_str(&format!(
-            "{}-{}{}\n",
-            f.count,
-            ns.div_euclid(1_000_000_000),
-            ns.rem_euclid(1_000_000_000)
-        ));
+        for (c, ts) in ts.iter_mut().enumerate() {
+            let ns = (f.t_ns + jitter(&mut rng)).max(last[c]);
+            last[c] = ns;
+            ts.push_str(&format!(
+                "{}-{}{}\n",
+                f.count,
+                ns.div_euclid(1_000_000_000),
+                ns.rem_euclid(1_000_000_000)
+            ));
+        }
         if rng.random::<f64>() < s.drop_rate {
             term.push_str("[gstreamer] gstDecoder -- skipping frame\n");
             term.push_str(&format!("[gstreamer] dropped frame {}\n", f.count));
             continue;
         }
         // The simulator's angle is the firmware's (tracker) convention; published = −firmware.
-        truth.push_str(&format!("{video},{:.12}\n", -out.frames[k].theta));
-        video += 1;
+        truth.push_str(&format!("{},{:.12}\n", kept.len(), -out.frames[k].theta));
+        kept.push(k);
     }
     // Encoder receive stamps: jitter, kept in order.
     let enc = parse_encoder(&logs.encoder.join("\n"), "sim")?;
@@ -125,11 +245,39 @@ pub fn tracker_files(s: &SimulateSettings) -> Result<Vec<(String, Vec<u8>)>> {
         last = ns;
         encoder.push_str(&format!("{}, {}\n", e.ticks as i16, stamp(ns)));
     }
-    let meta = serde_json::json!({ "fps": cfg.fps, "cameras": ["cam1"] });
-    Ok(vec![
-        ("logs/1_timestamps-sim.txt".into(), ts.into_bytes()),
-        ("logs/1_encoder_vals-sim.txt".into(), encoder.into_bytes()),
-        ("logs/1_terminal_logs-sim.txt".into(), term.into_bytes()),
+    // The 3-D capture at each video frame's capture time.
+    let video: Vec<i64> = (0..kept.len() as i64).collect();
+    let times: Vec<f64> = kept.iter().map(|&k| out.frames[k].t).collect();
+    let theta: Vec<f64> = kept.iter().map(|&k| -out.frames[k].theta).collect();
+    let path = scenario_path(&cfg.scenario, &times);
+    let states = path_states(&skeleton, &gait, &path)?;
+    let lever = s.lever_arm_mm * 1e-3;
+    let spec = CaptureSpec {
+        skeleton: &skeleton,
+        skeleton_ref,
+        animal: None,
+        fps: cfg.fps,
+        frames: &video,
+        path: &path,
+        states: &states,
+        theta: &theta,
+        mounts: mounts(&rig, lever),
+        noise: &noise,
+        seed: s.seed,
+        description: serde_json::json!({
+            "scenario": s.scenario, "controller": cfg.mode.name(), "latency_ms": s.latency_ms,
+            "miss_rate": s.miss_rate, "seed": s.seed, "lever_arm_mm": s.lever_arm_mm,
+            "rig": rig.source, "noise": noise.source,
+        }),
+    };
+    let cap = capture(&rig, &spec)?;
+    let mut summary = serde_json::to_value(&summary)?;
+    summary["capture"] = cap.stats;
+    let mut files = vec![
+        ("logs/1_timestamps-sim.txt".into(), ts[0].clone().into_bytes()),
+        ("logs/2_timestamps-sim.txt".into(), ts[1].clone().into_bytes()),
+        ("logs/encoder_vals-sim.txt".into(), encoder.into_bytes()),
+        ("logs/terminal_logs-sim.txt".into(), term.into_bytes()),
         (
             "logs/kf_vals-sim.txt".into(),
             (logs.kf.join("\n") + "\n").into_bytes(),
@@ -138,16 +286,39 @@ pub fn tracker_files(s: &SimulateSettings) -> Result<Vec<(String, Vec<u8>)>> {
             "logs/yolo_cmds-sim.txt".into(),
             (logs.yolo.join("\n") + "\n").into_bytes(),
         ),
+        ("truth/encoder/cam1.csv".into(), truth.clone().into_bytes()),
+        ("truth/encoder/cam2.csv".into(), truth.into_bytes()),
         (
-            "trial/metadata.json".into(),
-            (serde_json::to_string_pretty(&meta)? + "\n").into_bytes(),
+            "truth/mount.json".into(),
+            (serde_json::to_string_pretty(&mount_json(
+                &spec.mounts,
+                &format!("true mount: the motor axis cam1's y axis, {} mm behind its optical centre", s.lever_arm_mm),
+            ))? + "\n")
+                .into_bytes(),
         ),
-        ("truth/encoder/cam1.csv".into(), truth.into_bytes()),
+        (
+            "truth/mount-no-lever-arm.json".into(),
+            (serde_json::to_string_pretty(&mount_json(
+                &mounts(&rig, 0.0),
+                "the rig's geometry without the lever arm: the motor axis through cam1's optical centre",
+            ))? + "\n")
+                .into_bytes(),
+        ),
         (
             "summary.json".into(),
             (serde_json::to_string_pretty(&summary)? + "\n").into_bytes(),
         ),
-    ])
+    ];
+    files.extend(cap.files);
+    files.extend(shipped);
+    Ok(files)
+}
+
+fn check_lever_arm(mm: f64) -> Result<()> {
+    if !(mm.is_finite() && mm.abs() <= 100.0) {
+        bail!("--lever-arm-mm {mm}: expected within ±100 mm (the calibration's bound)");
+    }
+    Ok(())
 }
 
 const K: [[f64; 3]; 3] = [[960.0, 0.0, 960.0], [0.0, 965.0, 560.0], [0.0, 0.0, 1.0]];
@@ -173,12 +344,7 @@ pub fn calibration_mount(lever_arm_mm: f64) -> MotorMount {
 
 /// The files of the calibration scenario (module documentation), names relative to DIR.
 pub fn calibration_files(s: &SimulateSettings) -> Result<Vec<(String, Vec<u8>)>> {
-    if !(s.lever_arm_mm.is_finite() && s.lever_arm_mm.abs() <= 100.0) {
-        bail!(
-            "--lever-arm-mm {}: expected within ±100 mm (the calibration's bound)",
-            s.lever_arm_mm
-        );
-    }
+    check_lever_arm(s.lever_arm_mm)?;
     let e0 = calibration_zero_pose();
     let mat = |r: &[[f64; 3]; 3]| format!("{:?}", r.map(|row| row.to_vec()).to_vec());
     let scene = format!(
@@ -257,7 +423,7 @@ pub fn run_simulate(dir: &Path, s: &SimulateSettings) -> Result<()> {
     let files = if s.scenario == "calibration" {
         calibration_files(s)?
     } else {
-        tracker_files(s)?
+        tracker_files(dir, s)?
     };
     acinonyx::output::write_folder(dir, &files)
 }

@@ -25,6 +25,7 @@ fn settings() -> SimulateSettings {
         clock_jitter_ms: 0.0,
         drop_rate: 0.0,
         model: <Cli as clap::Parser>::parse_from(["x"]).model,
+        capture: Default::default(),
     }
 }
 

@@ -21,6 +21,7 @@ fn settings(scenario: &str) -> SimulateSettings {
         clock_jitter_ms: 1.0,
         drop_rate: 0.03,
         model: <Cli as clap::Parser>::parse_from(["x"]).model,
+        capture: Default::default(),
     }
 }
 
