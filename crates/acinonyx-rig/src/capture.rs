@@ -592,3 +592,108 @@ pub fn capture(rig: &Rig, spec: &CaptureSpec) -> Result<Capture> {
     });
     Ok(Capture { files, stats })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn data_dir() -> std::path::PathBuf {
+        std::env::var_os("ACINONYX_DATA")
+            .map(std::path::PathBuf::from)
+            .unwrap_or_else(|| {
+                std::path::PathBuf::from(concat!(
+                    env!("CARGO_MANIFEST_DIR"),
+                    "/../../../shared/data"
+                ))
+            })
+    }
+
+    #[test]
+    fn the_pair_turns_as_one_platform_about_cam1s_axis() {
+        let rig = default_rig();
+        let [m1, m2] = mounts(&rig, 0.05);
+        let (e1, e2) = (extrinsics(&rig.cameras[0]), extrinsics(&rig.cameras[1]));
+        // A world point's camera-2 coordinates follow from its camera-1 coordinates by the fixed
+        // T_rel = T_WC2·T_WC1⁻¹ at every angle (one rigid platform), and the axis point (c_CM) is the
+        // same world point for both cameras.
+        let x = [3.0, 9.0, 0.4];
+        let r_rel: [[f64; 3]; 3] = std::array::from_fn(|i| {
+            std::array::from_fn(|j| (0..3).map(|k| e2.r[i][k] * e1.r[j][k]).sum())
+        });
+        let rel = |p: [f64; 3]| -> [f64; 3] {
+            let q = e1.to_camera([0.0; 3]);
+            let o = e2.to_camera([0.0; 3]);
+            // T_rel(p) = R_rel·(p − t1) + t2.
+            std::array::from_fn(|i| (0..3).map(|k| r_rel[i][k] * (p[k] - q[k])).sum::<f64>() + o[i])
+        };
+        for theta in [-0.8, -0.1, 0.3, 1.0] {
+            let (t1, t2) = (m1.extrinsics(&e1, theta), m2.extrinsics(&e2, theta));
+            let (b1, b2) = (t1.to_camera(x), t2.to_camera(x));
+            let want = rel(b1);
+            assert!(
+                (0..3).all(|i| (b2[i] - want[i]).abs() < 1e-9),
+                "θ = {theta}: {b2:?} vs {want:?}"
+            );
+            // The camera centres keep their distance to the axis point.
+            let axis_w = |e: &Extrinsics, c: [f64; 3]| {
+                let p: [f64; 3] = std::array::from_fn(|i| c[i] - e.t[i]);
+                std::array::from_fn::<f64, 3, _>(|j| (0..3).map(|i| e.r[i][j] * p[i]).sum())
+            };
+            let p1 = axis_w(&e1, m1.c_cm);
+            let p2 = axis_w(&e2, m2.c_cm);
+            assert!(
+                (0..3).all(|i| (p1[i] - p2[i]).abs() < 1e-9),
+                "{p1:?} {p2:?}"
+            );
+            let r1 = (0..3)
+                .map(|i| (t1.centre()[i] - p1[i]).powi(2))
+                .sum::<f64>();
+            let r2 = (0..3)
+                .map(|i| (t2.centre()[i] - p1[i]).powi(2))
+                .sum::<f64>();
+            let r10 = (0..3)
+                .map(|i| (e1.centre()[i] - p1[i]).powi(2))
+                .sum::<f64>();
+            let r20 = (0..3)
+                .map(|i| (e2.centre()[i] - p1[i]).powi(2))
+                .sum::<f64>();
+            assert!((r1 - r10).abs() < 1e-9 && (r2 - r20).abs() < 1e-9);
+        }
+        // Camera 1's centre 50 mm from the axis, camera 2's about its baseline.
+        assert!((m1.c_cm[2] + 0.05).abs() < 1e-12);
+        let b = m2.c_cm.iter().map(|v| v * v).sum::<f64>().sqrt();
+        assert!((0.45..0.55).contains(&b), "camera 2 is {b} m from the axis");
+        m2.validate("cam2").unwrap();
+    }
+
+    #[test]
+    #[ignore = "real data: ACINONYX_DATA/rotating/cameras.json"]
+    fn the_built_in_rig_is_cameras_json_s() {
+        let path = data_dir().join("rotating/cameras.json");
+        let read = read_rig(&path, DEFAULT_RECORDING).unwrap();
+        let built = default_rig();
+        for (a, b) in read.cameras.iter().zip(&built.cameras) {
+            let close = |x: f64, y: f64| (x - y).abs() < 1e-9 * (1.0 + x.abs());
+            assert!(a
+                .k
+                .iter()
+                .flatten()
+                .zip(b.k.iter().flatten())
+                .all(|(x, y)| close(*x, *y)));
+            assert!(a.d.iter().zip(&b.d).all(|(x, y)| close(*x, *y)));
+            assert!(a
+                .r
+                .iter()
+                .flatten()
+                .zip(b.r.iter().flatten())
+                .all(|(x, y)| (x - y).abs() < 1e-9));
+            assert!(
+                a.t.iter().zip(&b.t).all(|(x, y)| (x - y).abs() < 1e-9),
+                "{}",
+                a.name
+            );
+        }
+        let e = read_rig(&path, "nowhere").unwrap_err().to_string();
+        assert!(e.contains("sunday_amelia"), "{e}");
+    }
+}

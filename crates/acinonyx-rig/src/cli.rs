@@ -110,6 +110,10 @@ pub enum RigCommand {
         /// Tracker scenarios: no detection noise.
         #[arg(long, conflicts_with = "noise")]
         no_noise: bool,
+        /// Tracker scenarios: scale the noise model's pixel standard deviations (Gaussian core and
+        /// outliers; the outlier and missing rates stay) [default: 1].
+        #[arg(long, conflicts_with = "no_noise")]
+        noise_scale: Option<f64>,
         /// track-sim's model options.
         #[command(flatten)]
         model: acinonyx_tracksim::ModelArgs,
@@ -194,6 +198,7 @@ pub fn run(args: &RigArgs) -> anyhow::Result<()> {
             trajectory,
             noise,
             no_noise,
+            noise_scale,
             model,
         } => {
             run_simulate(
@@ -215,6 +220,7 @@ pub fn run(args: &RigArgs) -> anyhow::Result<()> {
                         trajectory: trajectory.clone(),
                         noise: noise.clone(),
                         no_noise: *no_noise,
+                        noise_scale: *noise_scale,
                     },
                 },
             )?;

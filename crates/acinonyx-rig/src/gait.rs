@@ -187,3 +187,73 @@ fn heading_offset(skeleton: &Skeleton) -> f64 {
         0.0
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn path(n: usize, v: f64) -> Vec<PathSample> {
+        (0..n)
+            .map(|k| {
+                let t = k as f64 / 60.0;
+                PathSample {
+                    t,
+                    x: -5.0 + v * t,
+                    y: 8.0,
+                    heading: 0.0,
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn gaits_stay_within_the_joint_limits_and_touch_the_ground() {
+        for (sk, gait) in [
+            (acinonyx_model::cheetah24("acinoset"), Gait::Gallop),
+            (human14(), Gait::Run),
+        ] {
+            let p = path(120, 10.0);
+            let q = path_states(&sk, &gait, &p).unwrap();
+            let (lo, hi) = sk.bounds();
+            for row in &q {
+                for (i, v) in row.iter().enumerate() {
+                    assert!(
+                        lo[i] <= *v && *v <= hi[i],
+                        "{}: coordinate {i} = {v}",
+                        sk.name()
+                    );
+                }
+            }
+            let m: Vec<Vec<[f64; 3]>> = q.iter().map(|r| sk.markers(r)).collect();
+            let lowest = m
+                .iter()
+                .flatten()
+                .map(|p| p[2])
+                .fold(f64::INFINITY, f64::min);
+            assert!(lowest.abs() < 1e-12, "{lowest}");
+            // The body faces along the path: the nose ahead of the centroid in +x.
+            let nose = sk.marker_index("nose").unwrap();
+            for row in &m {
+                let cx = row.iter().map(|p| p[0]).sum::<f64>() / row.len() as f64;
+                assert!(row[nose][0] > cx, "{}: nose behind the centroid", sk.name());
+            }
+            assert_eq!(
+                sk.n_markers(),
+                if sk.name() == "human-14" { 14 } else { 24 }
+            );
+        }
+    }
+
+    #[test]
+    fn states_files_run_the_path() {
+        let sk = acinonyx_model::cheetah24("acinoset");
+        let p = path(30, 20.0);
+        let own = path_states(&sk, &Gait::Gallop, &path(10, 0.0)).unwrap();
+        let q = path_states(&sk, &Gait::States(own.clone()), &p).unwrap();
+        assert_eq!(q.len(), 30);
+        assert!((q[25][0] - p[25].x).abs() < 1e-12 && (q[25][1] - 8.0).abs() < 1e-12);
+        assert_eq!(q[13][7], own[3][7], "poses repeat");
+        let bad = Gait::States(vec![vec![0.0; 3]]);
+        assert!(path_states(&sk, &bad, &p).is_err());
+    }
+}

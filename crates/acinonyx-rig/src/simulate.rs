@@ -82,6 +82,9 @@ pub struct CaptureSettings {
     pub noise: Option<PathBuf>,
     /// No detection noise.
     pub no_noise: bool,
+    /// Scale of the noise model's pixel standard deviations (core and outliers; rates unchanged),
+    /// default 1.
+    pub noise_scale: Option<f64>,
 }
 
 /// The subject's skeleton, how metadata.json names it, the file to ship with the capture (if any) and
@@ -191,11 +194,21 @@ pub fn tracker_files(dir: &Path, s: &SimulateSettings) -> Result<Vec<(String, Ve
             default_rig()
         }
     };
-    let noise = match (&s.capture.noise, s.capture.no_noise) {
+    let mut noise = match (&s.capture.noise, s.capture.no_noise) {
         (_, true) => NoiseModel::zero(),
         (Some(p), false) => NoiseModel::read(p)?,
         (None, false) => NoiseModel::builtin(),
     };
+    if let Some(f) = s.capture.noise_scale {
+        if !(f.is_finite() && (0.0..=10.0).contains(&f)) {
+            bail!("--noise-scale {f}: expected a factor in [0, 10]");
+        }
+        for m in std::iter::once(&mut noise.default).chain(noise.markers.values_mut()) {
+            m.sigma_px *= f;
+            m.outlier_sigma_px *= f;
+        }
+        noise.source = format!("{} (pixel σ × {f})", noise.source);
+    }
     let out = simulate(&cfg);
     let summary = summarise(&cfg, &out);
     let logs = out.logs.as_ref().expect("logs recorded");

@@ -32,8 +32,9 @@ fn simulated_logs_sync_back_to_the_true_angles() {
     run_simulate(&dir, &settings("cheetah-25ms-10m")).unwrap();
     for f in [
         "logs/1_timestamps-sim.txt",
-        "logs/1_encoder_vals-sim.txt",
-        "logs/1_terminal_logs-sim.txt",
+        "logs/2_timestamps-sim.txt",
+        "logs/encoder_vals-sim.txt",
+        "logs/terminal_logs-sim.txt",
         "summary.json",
     ] {
         assert!(dir.join(f).is_file(), "{f}");
@@ -47,33 +48,39 @@ fn simulated_logs_sync_back_to_the_true_angles() {
         SyncSettings::default(),
     )
     .unwrap();
-    let r = &report.cameras[0];
-    assert!(r.frames_dropped > 0, "some frames dropped");
-    let truth = acinonyx_io::read_encoder_csv(dir.join("truth/encoder/cam1.csv")).unwrap();
-    let got = acinonyx_io::read_encoder_csv(dir.join("trial/encoder/cam1.csv")).unwrap();
-    assert_eq!(got.frames, truth.frames, "the same video frames");
-    // The motor's largest rate from the true angles (60 fps), and the error bound.
-    let fps = summary["fps"].as_f64().unwrap();
-    let rate = truth
-        .angles
-        .windows(2)
-        .map(|w| (w[1] - w[0]).abs() * fps)
-        .fold(0.0, f64::max);
-    let bound = rate * 1.0e-3 + 2.0 * std::f64::consts::PI / 102_000.0 + 1e-4;
-    let worst = got
-        .angles
-        .iter()
-        .zip(&truth.angles)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f64::max);
-    eprintln!(
-        "{} video frames ({} dropped): worst angle error {:.3} mrad, bound {:.3} mrad (max rate {rate:.2} rad/s)",
-        got.frames.len(),
-        r.frames_dropped,
-        worst * 1e3,
-        bound * 1e3
-    );
-    assert!(worst <= bound, "{worst} > {bound}");
+    // Both rotating cameras (one motor, one shared encoder log, their own frame stamps).
+    assert_eq!(report.cameras.len(), 2);
+    for (c, cam) in ["cam1", "cam2"].iter().enumerate() {
+        let r = &report.cameras[c];
+        assert!(r.frames_dropped > 0, "some frames dropped");
+        let truth =
+            acinonyx_io::read_encoder_csv(dir.join(format!("truth/encoder/{cam}.csv"))).unwrap();
+        let got =
+            acinonyx_io::read_encoder_csv(dir.join(format!("trial/encoder/{cam}.csv"))).unwrap();
+        assert_eq!(got.frames, truth.frames, "the same video frames");
+        // The motor's largest rate from the true angles (60 fps), and the error bound.
+        let fps = summary["fps"].as_f64().unwrap();
+        let rate = truth
+            .angles
+            .windows(2)
+            .map(|w| (w[1] - w[0]).abs() * fps)
+            .fold(0.0, f64::max);
+        let bound = rate * 1.0e-3 + 2.0 * std::f64::consts::PI / 102_000.0 + 1e-4;
+        let worst = got
+            .angles
+            .iter()
+            .zip(&truth.angles)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        eprintln!(
+            "{} video frames ({} dropped): worst angle error {:.3} mrad, bound {:.3} mrad (max rate {rate:.2} rad/s)",
+            got.frames.len(),
+            r.frames_dropped,
+            worst * 1e3,
+            bound * 1e3
+        );
+        assert!(worst <= bound, "{worst} > {bound}");
+    }
 }
 
 #[test]

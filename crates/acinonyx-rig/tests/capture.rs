@@ -1,0 +1,176 @@
+//! The whole rig workflow on a simulated capture: `rig simulate` of a tracker scenario (the closed loop
+//! turning the rotating pair while a galloping cheetah-24 runs the pass), `rig sync` of its logs into the
+//! rotating trial, the true mount copied into it (as `rig calibrate` would write it), reconstruction of the
+//! rotating and the static trial, and `evaluate` against the truth.
+
+use acinonyx_rig::simulate::{run_simulate, CaptureSettings, SimulateSettings};
+use acinonyx_rig::sync::{run_sync, SyncSettings};
+use std::path::Path;
+
+fn settings(scenario: &str, capture: CaptureSettings) -> SimulateSettings {
+    #[derive(clap::Parser)]
+    struct Cli {
+        #[command(flatten)]
+        model: acinonyx_tracksim::ModelArgs,
+    }
+    SimulateSettings {
+        scenario: scenario.into(),
+        controller: acinonyx_track::ControllerMode::Best,
+        latency_ms: 0.0,
+        miss_rate: 0.0,
+        seed: 1,
+        lever_arm_mm: 50.0,
+        clock_jitter_ms: 1.0,
+        drop_rate: 0.01,
+        model: <Cli as clap::Parser>::parse_from(["x"]).model,
+        capture,
+    }
+}
+
+fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+/// Reconstructs `trial` over the span summary.json gives for `pair` and scores it against the truth:
+/// (frames compared, MPE, MPJPE) in mm.
+fn score(
+    dir: &Path,
+    trial: &str,
+    pair: &str,
+    method: acinonyx::Method,
+    out: &str,
+) -> (usize, f64, f64) {
+    let span = &summary(dir)["capture"][pair]["span"];
+    let opts = acinonyx::ReconstructOptions {
+        start: span[0].as_i64(),
+        end: span[1].as_i64(),
+        method,
+        ..Default::default()
+    };
+    let t = acinonyx::load_trial(&dir.join(trial), &opts).unwrap();
+    let rec = acinonyx::reconstruct(&t, &opts, &mut |_| {}).unwrap();
+    rec.write(&dir.join(out), false).unwrap();
+    let rep = acinonyx_eval::evaluate(&acinonyx_eval::EvaluateArgs {
+        reference: dir.join("truth"),
+        estimate: dir.join(out),
+        json: true,
+        animal: None,
+        fps: None,
+        skeleton: None,
+    })
+    .unwrap();
+    let m = rep.metrics;
+    println!(
+        "{trial} ({out}): {} frames, MPE {:.1} mm, MPJPE {:.1} mm",
+        m.n_frames,
+        m.mpe_mm.unwrap(),
+        m.mpjpe_mm.unwrap()
+    );
+    (m.n_frames, m.mpe_mm.unwrap(), m.mpjpe_mm.unwrap())
+}
+
+fn sync_with_mount(dir: &Path, trial: &str) {
+    run_sync(&dir.join("logs"), &dir.join(trial), SyncSettings::default()).unwrap();
+    std::fs::copy(
+        dir.join("truth/mount.json"),
+        dir.join(trial).join("encoder/mount.json"),
+    )
+    .unwrap();
+}
+
+#[test]
+fn exact_points_triangulate_to_the_truth_through_the_synced_rotation() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().join("sim");
+    let capture = CaptureSettings {
+        no_noise: true,
+        ..Default::default()
+    };
+    // Without clock jitter the synchronised angle is the true one up to the encoder's quantisation and
+    // the linear interpolation between its 200 Hz samples.
+    let s = SimulateSettings {
+        clock_jitter_ms: 0.0,
+        ..settings("cheetah-25ms-10m", capture)
+    };
+    run_simulate(&dir, &s).unwrap();
+    for f in [
+        "trial/metadata.json",
+        "trial/extrinsic_calib/2_cam_scene_sba.json",
+        "trial/points2d/cam1.csv",
+        "trial/points2d/cam2.csv",
+        "static/points2d/cam3.csv",
+        "both/points2d/cam4.csv",
+        "truth/positions.csv",
+        "truth/states.csv",
+        "truth/mount.json",
+        "logs/2_timestamps-sim.txt",
+    ] {
+        assert!(dir.join(f).is_file(), "{f}");
+    }
+    assert!(
+        !dir.join("trial/encoder").exists(),
+        "the angles come from rig sync"
+    );
+    let s = summary(&dir);
+    let (rot, stat) = (
+        s["capture"]["rotating"]["frames_reconstructable"]
+            .as_u64()
+            .unwrap(),
+        s["capture"]["static"]["frames_reconstructable"]
+            .as_u64()
+            .unwrap(),
+    );
+    println!("frames reconstructable: rotating {rot}, static {stat}");
+    assert!(
+        rot > stat + 10,
+        "the rotating pair keeps the subject longer"
+    );
+    // Without the encoder angles the rotating cameras are taken at encoder zero: far off.
+    let (_, mpe_zero, _) = score(&dir, "trial", "rotating", acinonyx::Method::Tri, "tri-zero");
+    assert!(mpe_zero > 1000.0, "MPE {mpe_zero} mm without the rotation");
+    sync_with_mount(&dir, "trial");
+    // Exact points through the synchronised angles and the true mount: the pairwise triangulation is
+    // the truth (the mount without the lever arm is not).
+    let (n, mpe, _) = score(&dir, "trial", "rotating", acinonyx::Method::Tri, "tri");
+    assert!(n as u64 >= rot, "{n} frames compared");
+    assert!(mpe < 5.0, "rotating pair: MPE {mpe} mm");
+    std::fs::copy(
+        dir.join("truth/mount-no-lever-arm.json"),
+        dir.join("trial/encoder/mount.json"),
+    )
+    .unwrap();
+    let (_, mpe_lever, _) = score(
+        &dir,
+        "trial",
+        "rotating",
+        acinonyx::Method::Tri,
+        "tri-lever",
+    );
+    assert!(
+        mpe_lever > 5.0 * mpe.max(1.0),
+        "without the lever arm: MPE {mpe_lever} mm"
+    );
+    let (_, mpe, _) = score(
+        &dir,
+        "static",
+        "static",
+        acinonyx::Method::Tri,
+        "tri-static",
+    );
+    assert!(mpe < 1.0, "static pair: MPE {mpe} mm");
+}
+
+#[test]
+fn noisy_capture_reconstructs_with_both_pairs() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().join("sim");
+    run_simulate(&dir, &settings("cheetah-25ms-10m", Default::default())).unwrap();
+    sync_with_mount(&dir, "trial");
+    let (n_rot, _, mpjpe_rot) = score(&dir, "trial", "rotating", acinonyx::Method::Fte, "rot");
+    let (n_stat, _, mpjpe_stat) = score(&dir, "static", "static", acinonyx::Method::Fte, "stat");
+    assert!(n_rot > n_stat, "{n_rot} vs {n_stat} frames");
+    // The built-in noise model (σ ≈ 15 px, outliers) on a subject ~100 px across at 10–28 m: the
+    // skeleton's shape is recovered to about a bone's width.
+    assert!(mpjpe_rot < 200.0, "rotating pair: MPJPE {mpjpe_rot} mm");
+    assert!(mpjpe_stat < 200.0, "static pair: MPJPE {mpjpe_stat} mm");
+}
