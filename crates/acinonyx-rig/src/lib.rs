@@ -6,8 +6,9 @@
 //!   errors from a static checkerboard seen while the motor turns (§9), by robust least squares on
 //!   `acinonyx-solver`, written as `mount.json`;
 //! * [`simulate`]: `rig simulate` — synthetic recordings for both: the closed loop of `acinonyx-tracksim`
-//!   with its logs given a real recording's quirks (clock jitter, dropped frames) and the true angles, or a
-//!   calibration scene with a known mount.
+//!   with its logs given a real recording's quirks (clock jitter, dropped frames) and the true angles, the
+//!   subject's skeleton along the scenario's path ([`gait`]) filmed by the rotating and the static pair
+//!   ([`capture`]: trials, truth and capture metrics), or a calibration scene with a known mount.
 //!
 //! The CLI wires [`cli::RigArgs`] and calls [`cli::run`].
 

@@ -1,14 +1,16 @@
 //! `rig simulate`: synthetic rig recordings for the rig's own workflows.
 //!
-//! * A tracker scenario of `track-sim` (`cheetah-25ms-10m`, …): the closed loop of `acinonyx-tracksim`
-//!   (controller `best` by default, detector latency and misses as in track-sim) is run with its rig-format
-//!   logs, which are then given the quirks of a real recording (tracker-reference.md §10): clock jitter on
-//!   every frame stamp and encoder receive stamp, and dropped frames (a `skipping` line in the terminal log,
-//!   the frame missing from the video). Written: `DIR/logs/` (`1_timestamps-sim.txt`,
-//!   `1_encoder_vals-sim.txt`, `1_terminal_logs-sim.txt`, `kf_vals-sim.txt`, `yolo_cmds-sim.txt`),
-//!   `DIR/trial/metadata.json` (the rotating camera `cam1`, for `rig sync DIR/logs --trial DIR/trial`),
-//!   `DIR/truth/encoder/cam1.csv` (the true published angle at each video frame's capture time) and
-//!   `DIR/summary.json` (the track-sim metrics).
+//! * A tracker scenario of `track-sim` (`cheetah-25ms-10m`, …, `human-5ms-6m`): the closed loop of
+//!   `acinonyx-tracksim` (controller `best` by default, detector latency and misses as in track-sim) turns
+//!   the rotating pair, and its rig-format logs are given the quirks of a real recording
+//!   (tracker-reference.md §10): clock jitter on every frame stamp and encoder receive stamp, and dropped
+//!   frames (a `skipping` line in the terminal log, the frame missing from every camera's video). The
+//!   subject's skeleton runs the scenario's path ([`crate::gait`]) and is filmed by the rig's four cameras
+//!   ([`crate::capture`]). Written: `DIR/logs/` (`1_timestamps-sim.txt`, `2_timestamps-sim.txt`, the shared
+//!   `encoder_vals-sim.txt` and `terminal_logs-sim.txt`, `kf_vals-sim.txt`, `yolo_cmds-sim.txt`), the trials
+//!   `DIR/trial/` (rotating pair, no encoder angles: `rig sync DIR/logs --trial DIR/trial`), `DIR/static/`
+//!   and `DIR/both/`, the truth `DIR/truth/` (output-folder format, the true angles `encoder/<camera>.csv`,
+//!   `mount.json`) and `DIR/summary.json` (the track-sim metrics, the capture's under `capture`).
 //! * `calibration`: a static checkerboard (two boards at different depths) seen by a camera on a motor
 //!   turning over ±20°, with a known mount (tilted axis, `--lever-arm-mm` offset of the axis behind the
 //!   optical centre), 0.5 px corner noise and per-frame encoder errors (σ 0.3°). Written:
