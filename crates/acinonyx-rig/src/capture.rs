@@ -352,7 +352,7 @@ fn keypoint_accuracy(views: &[&Views], n_frames: usize) -> Value {
                 hi - lo
             };
             let size = (span(0) * span(1)).sqrt();
-            if !(size > 0.0) {
+            if size.is_nan() || size <= 0.0 {
                 continue;
             }
             let errs: Vec<Option<f64>> = v

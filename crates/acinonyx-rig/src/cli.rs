@@ -14,6 +14,8 @@ pub struct RigArgs {
 }
 
 /// The `rig` subcommands.
+// Parsed once per run: the simulator's many options make its variant large, which costs nothing here.
+#[allow(clippy::large_enum_variant)]
 #[derive(clap::Subcommand, Debug, Clone)]
 pub enum RigCommand {
     /// Synchronise the rig's logs into a trial: TRIAL/encoder/<camera>.csv (frame,angle_rad) for every

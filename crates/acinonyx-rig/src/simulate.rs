@@ -89,12 +89,20 @@ pub struct CaptureSettings {
     pub noise_scale: Option<f64>,
 }
 
-/// The subject's skeleton, how metadata.json names it, the file to ship with the capture (if any) and
-/// its gait.
-fn subject(
-    dir: &Path,
-    s: &SimulateSettings,
-) -> Result<(Skeleton, String, Option<(String, Vec<u8>)>, Gait)> {
+/// The simulated subject.
+struct SubjectSpec {
+    /// Its skeleton.
+    skeleton: Skeleton,
+    /// How metadata.json names it.
+    reference: String,
+    /// The skeleton file to ship with the capture (name relative to DIR, contents), if any.
+    shipped: Option<(String, Vec<u8>)>,
+    /// How it moves.
+    gait: Gait,
+}
+
+/// The subject of a tracker scenario's capture.
+fn subject(dir: &Path, s: &SimulateSettings) -> Result<SubjectSpec> {
     let c = &s.capture;
     let default = if s.scenario.starts_with("human") {
         "human-14"
@@ -128,7 +136,12 @@ fn subject(
             "skeleton {other}: no built-in gait (cheetah-24 gallops, human-14 runs); give its poses with --trajectory STATES.csv"
         ),
     };
-    Ok((sk, reference, shipped, gait))
+    Ok(SubjectSpec {
+        skeleton: sk,
+        reference,
+        shipped,
+        gait,
+    })
 }
 
 /// The subject's path at each time, as track-sim integrates it (1200 Hz ticks, linear between ticks).
@@ -177,7 +190,12 @@ pub fn tracker_files(dir: &Path, s: &SimulateSettings) -> Result<Vec<(String, Ve
         &s.model,
         true,
     )?;
-    let (skeleton, skeleton_ref, shipped, gait) = subject(dir, s)?;
+    let SubjectSpec {
+        skeleton,
+        reference: skeleton_ref,
+        shipped,
+        gait,
+    } = subject(dir, s)?;
     let rig = match &s.capture.rig {
         Some(p) => read_rig(
             p,
