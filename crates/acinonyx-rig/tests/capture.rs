@@ -174,3 +174,36 @@ fn noisy_capture_reconstructs_with_both_pairs() {
     assert!(mpjpe_rot < 200.0, "rotating pair: MPJPE {mpjpe_rot} mm");
     assert!(mpjpe_stat < 200.0, "static pair: MPJPE {mpjpe_stat} mm");
 }
+
+#[test]
+fn the_human_run_uses_the_shipped_skeleton() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().join("sim");
+    let s = SimulateSettings {
+        clock_jitter_ms: 0.0,
+        ..settings(
+            "human-5ms-6m",
+            CaptureSettings {
+                no_noise: true,
+                ..Default::default()
+            },
+        )
+    };
+    run_simulate(&dir, &s).unwrap();
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("trial/metadata.json")).unwrap())
+            .unwrap();
+    let skeleton = Path::new(meta["skeleton"].as_str().unwrap());
+    assert!(skeleton.is_absolute() && skeleton.is_file(), "{skeleton:?}");
+    let sk = acinonyx_model::Skeleton::from_file(skeleton).unwrap();
+    assert_eq!((sk.name(), sk.n_markers()), ("human-14", 14));
+    let c = &summary(&dir)["capture"];
+    let (rot, stat) = (
+        c["rotating"]["frames_reconstructable"].as_u64().unwrap(),
+        c["static"]["frames_reconstructable"].as_u64().unwrap(),
+    );
+    assert!(rot > stat, "{rot} vs {stat}");
+    sync_with_mount(&dir, "trial");
+    let (_, mpe, _) = score(&dir, "trial", "rotating", acinonyx::Method::Tri, "tri");
+    assert!(mpe < 5.0, "rotating pair: MPE {mpe} mm");
+}
