@@ -158,6 +158,12 @@ fn exact_points_triangulate_to_the_truth_through_the_synced_rotation() {
         "tri-static",
     );
     assert!(mpe < 1.0, "static pair: MPE {mpe} mm");
+    // The four-camera trial: encoder files for the rotating pair only, the static pair fixed.
+    sync_with_mount(&dir, "both");
+    assert!(!dir.join("both/encoder/cam3.csv").exists());
+    let (n, mpe, _) = score(&dir, "both", "both", acinonyx::Method::Tri, "tri-both");
+    assert!(n as u64 > rot, "{n} frames");
+    assert!(mpe < 5.0, "both pairs: MPE {mpe} mm");
 }
 
 #[test]
