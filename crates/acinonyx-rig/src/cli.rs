@@ -81,8 +81,9 @@ pub enum RigCommand {
         /// Seed.
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        /// Distance of the motor axis behind the (calibration: the; tracker scenarios: cam1's) optical
-        /// centre (mm).
+        /// Distance of the motor axis behind the optical centre (mm): the calibration camera's, or in a
+        /// tracker scenario cam1's (the rotating pair shares the axis; the true mounts go to
+        /// DIR/truth/mount.json).
         #[arg(long, default_value_t = 50.0, allow_negative_numbers = true)]
         lever_arm_mm: f64,
         /// Tracker scenarios: full width of the uniform clock jitter on every log stamp (ms).
