@@ -18,9 +18,10 @@ Every error (a bad file, a bad argument, a solve that could not run) raises :cla
 from __future__ import annotations
 
 import os
-from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import TYPE_CHECKING, Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
-import numpy as np
+if TYPE_CHECKING:
+    import numpy as np
 
 from . import _native
 from ._native import AcinonyxError, Prior, Reconstruction
@@ -157,7 +158,9 @@ def reconstruct(
     return _native.reconstruct(os.fspath(trial_dir), options, progress)
 
 
-def _matrix(value: Any, shape: Tuple[int, ...], what: str) -> np.ndarray:
+def _matrix(value: Any, shape: Tuple[int, ...], what: str) -> "np.ndarray":
+    import numpy as np  # imported where arrays come in: `import acinonyx` stays light
+
     try:
         a = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as e:
@@ -168,6 +171,8 @@ def _matrix(value: Any, shape: Tuple[int, ...], what: str) -> np.ndarray:
 
 
 def _camera(i: int, cam: Mapping[str, Any], n_frames: int) -> tuple:
+    import numpy as np
+
     if not isinstance(cam, Mapping):
         raise AcinonyxError(f"cameras[{i}]: expected a dict with K, R, t (and distortion), got {type(cam).__name__}")
     known = {"name", "K", "distortion", "d", "model", "R", "t"}
@@ -265,6 +270,8 @@ def reconstruct_arrays(
         AcinonyxError: arrays of the wrong shape, non-finite calibrations, points far outside the
             image, an unknown skeleton, or a solve that could not run.
     """
+    import numpy as np
+
     try:
         pts = np.asarray(points, dtype=np.float64)
     except (TypeError, ValueError) as e:

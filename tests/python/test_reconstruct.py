@@ -191,3 +191,23 @@ def test_new_keywords_reach_the_solver(demo):
     )
     assert plain.positions.shape == varied.positions.shape
     assert not np.array_equal(plain.positions, varied.positions, equal_nan=True)
+
+
+def test_import_is_light():
+    """`import acinonyx` loads no NumPy until arrays come in (the command-line-like calls need none)."""
+    import subprocess
+    import sys
+
+    code = "import acinonyx, sys; print('numpy' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+
+
+def test_mono_headings_keyword(demo):
+    """`mono_headings` is the command's --mono-headings: on, the summary records the race of the starts."""
+    raced = acinonyx.reconstruct(demo / "trial", cameras=["cam1"], max_iterations=5, mono_headings=True)
+    single = acinonyx.reconstruct(demo / "trial", cameras=["cam1"], max_iterations=5, mono_headings=False)
+    assert raced.summary["heading_race"]["starts"] > 1
+    assert "heading_race" not in single.summary
+    with pytest.raises(acinonyx.AcinonyxError, match="mono_headings"):
+        acinonyx.reconstruct(demo / "trial", cameras=["cam1"], mono_headings="yes")
