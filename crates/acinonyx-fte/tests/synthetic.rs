@@ -113,8 +113,8 @@ fn repeated_runs_are_bit_identical() {
     );
 }
 
-#[test]
-fn monocular_fte_is_bounded() {
+/// The fixture seen by its second camera alone, and the truth.
+fn monocular_trial() -> (Input, Vec<Vec<[f64; 3]>>) {
     let (mut input, truth) = trial(Synth {
         seed: 3,
         ..Default::default()
@@ -122,6 +122,12 @@ fn monocular_fte_is_bounded() {
     let cam = 1;
     input.cameras = Arc::new(vec![input.cameras[cam].clone()]);
     input.points = vec![input.points.swap_remove(cam)];
+    (input, truth)
+}
+
+#[test]
+fn monocular_fte_is_bounded() {
+    let (input, truth) = monocular_trial();
     let sol = solve(&input);
     let m = score(&input, &truth, sol.positions.clone());
     let (mpe, mpjpe) = (m.mpe_mm.unwrap(), m.mpjpe_mm.unwrap());
@@ -139,13 +145,7 @@ fn monocular_fte_is_bounded() {
 
 #[test]
 fn monocular_candidates_start_with_the_initialisation_and_spread_in_depth() {
-    let (mut input, _) = trial(Synth {
-        seed: 3,
-        ..Default::default()
-    });
-    let cam = 1;
-    input.cameras = Arc::new(vec![input.cameras[cam].clone()]);
-    input.points = vec![input.points.swap_remove(cam)];
+    let (input, _) = monocular_trial();
     let plain = Options::default();
     // Without the switch: one start, the initialisation's own.
     let one = acinonyx_fte::initial_candidates(&input, &plain).unwrap();
