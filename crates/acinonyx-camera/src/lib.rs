@@ -15,6 +15,8 @@
 //! * undistortion to normalised coordinates ([`Camera::undistort`], Newton with a convergence check);
 //! * triangulation: multi-view DLT ([`triangulate_dlt`]) and the AcinoSet TRI pairwise baseline
 //!   ([`triangulate_pairwise`]);
+//! * resection: a pinhole camera from world–pixel pairs by the DLT ([`dlt_resection`]), the start of a
+//!   calibration fit;
 //! * construction from OpenCV-style K, d, R, t with validation ([`Camera::from_kdrt`]); Rodrigues vectors
 //!   ([`rodrigues`]). Calibration files (AcinoSet scene JSON, Anipose `calibration.toml`) are read by
 //!   `acinonyx-io`.
@@ -27,6 +29,7 @@
 mod camera;
 mod lens;
 mod mount;
+mod resection;
 pub mod rodrigues;
 mod triangulate;
 
@@ -35,4 +38,5 @@ pub use camera::{
 };
 pub use lens::{Distortion, Intrinsics, Mat2, FISHEYE_R_EPS2};
 pub use mount::{published_angle, r_cm_from_angles, turn_camera_point, MotorMount, COUNTS_PER_REV};
+pub use resection::{dlt_resection, Resection};
 pub use triangulate::{triangulate_dlt, triangulate_normalised, triangulate_pairwise};

@@ -62,3 +62,49 @@ pub fn matrix_to_rvec(m: &Mat3) -> [f64; 3] {
     }
     k.map(|x| x * th)
 }
+
+/// [`rvec_to_matrix`] over generic scalars (dual numbers, for a rotation that is a variable). Below
+/// θ = 1e−6 rad it is the second-order series I + [r]× + [r]×²/2, whose derivatives at r = 0 are exact
+/// (the closed form divides by θ).
+pub fn rvec_to_matrix_generic<T: num_dual::DualNum<Primitive = f64> + Copy>(r: [T; 3]) -> [[T; 3]; 3] {
+    let th2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+    let (a, b) = if th2.re() < 1e-12 {
+        (T::one(), T::from(0.5))
+    } else {
+        let th = th2.sqrt();
+        (th.sin() / th, (T::one() - th.cos()) / th2)
+    };
+    // R = I + a·[r]× + b·[r]×², [r]×² = r rᵀ − θ² I.
+    let w = [[T::zero(), -r[2], r[1]], [r[2], T::zero(), -r[0]], [-r[1], r[0], T::zero()]];
+    std::array::from_fn(|i| {
+        std::array::from_fn(|j| {
+            let id = if i == j { T::one() } else { T::zero() };
+            let w2 = r[i] * r[j] - if i == j { th2 } else { T::zero() };
+            id + w[i][j] * a + w2 * b
+        })
+    })
+}
+
+#[cfg(test)]
+mod generic_tests {
+    use super::*;
+
+    #[test]
+    fn the_generic_map_equals_the_plain_one_and_is_smooth_at_zero() {
+        for r in [[0.3, -1.2, 2.0], [1e-8, 0.0, -2e-8], [0.0; 3]] {
+            let a = rvec_to_matrix(r);
+            let b = rvec_to_matrix_generic(r);
+            for i in 0..3 {
+                for j in 0..3 {
+                    assert!((a[i][j] - b[i][j]).abs() < 1e-14);
+                }
+            }
+        }
+        // dR/dr_z at 0 is [e_z]×.
+        use num_dual::Dual64;
+        let r = [Dual64::from(0.0), Dual64::from(0.0), Dual64::from(0.0).derivative()];
+        let m = rvec_to_matrix_generic(r);
+        assert_eq!((m[1][0].eps, m[0][1].eps, m[2][2].eps), (1.0, -1.0, 0.0));
+        assert!(m[0][0].re.is_finite());
+    }
+}
