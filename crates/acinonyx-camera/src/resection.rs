@@ -23,13 +23,16 @@ pub struct Resection {
 }
 
 fn det3(m: &Mat3) -> f64 {
-    m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+    m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+        - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
         + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
 }
 
 /// Similarity normalisation of `D`-dimensional points: (scale, centroid) so that (x − c)·s has mean
 /// distance √D from the origin; `None` if the points coincide.
-fn normalisation<const D: usize>(points: impl Iterator<Item = [f64; D]> + Clone) -> Option<(f64, [f64; D])> {
+fn normalisation<const D: usize>(
+    points: impl Iterator<Item = [f64; D]> + Clone,
+) -> Option<(f64, [f64; D])> {
     let n = points.clone().count() as f64;
     let mut c = [0.0; D];
     for p in points.clone() {
@@ -59,7 +62,12 @@ pub fn dlt_resection(pairs: &[([f64; 3], [f64; 2])]) -> Option<Resection> {
     let (su, cu) = normalisation(pairs.iter().map(|p| p.1))?;
     let mut a = Mat::<f64>::zeros(2 * pairs.len(), 12);
     for (i, (x, u)) in pairs.iter().enumerate() {
-        let xh = [(x[0] - cx[0]) * sx, (x[1] - cx[1]) * sx, (x[2] - cx[2]) * sx, 1.0];
+        let xh = [
+            (x[0] - cx[0]) * sx,
+            (x[1] - cx[1]) * sx,
+            (x[2] - cx[2]) * sx,
+            1.0,
+        ];
         let uh = [(u[0] - cu[0]) * su, (u[1] - cu[1]) * su];
         for c in 0..4 {
             // u·(P₃·X) − P₁·X = 0 and v·(P₃·X) − P₂·X = 0.
@@ -85,7 +93,11 @@ pub fn dlt_resection(pairs: &[([f64; 3], [f64; 2])]) -> Option<Resection> {
         [0.0, 0.0, sx, -sx * cx[2]],
         [0.0, 0.0, 0.0, 1.0],
     ];
-    let tu_inv: Mat3 = [[1.0 / su, 0.0, cu[0]], [0.0, 1.0 / su, cu[1]], [0.0, 0.0, 1.0]];
+    let tu_inv: Mat3 = [
+        [1.0 / su, 0.0, cu[0]],
+        [0.0, 1.0 / su, cu[1]],
+        [0.0, 0.0, 1.0],
+    ];
     let mut pt = [[0.0; 4]; 3];
     for r in 0..3 {
         for c in 0..4 {
@@ -109,7 +121,8 @@ pub fn dlt_resection(pairs: &[([f64; 3], [f64; 2])]) -> Option<Resection> {
         p4 = p4.map(|x| -x);
     }
     // K Kᵀ = M Mᵀ = A. With J the flip, J A J = L Lᵀ (Cholesky, L lower) and K = J L J.
-    let aa: Mat3 = std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| m[i][k] * m[j][k]).sum()));
+    let aa: Mat3 =
+        std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| m[i][k] * m[j][k]).sum()));
     let f: Mat3 = std::array::from_fn(|i| std::array::from_fn(|j| aa[2 - i][2 - j]));
     let mut l = [[0.0; 3]; 3];
     for i in 0..3 {
@@ -139,11 +152,14 @@ pub fn dlt_resection(pairs: &[([f64; 3], [f64; 2])]) -> Option<Resection> {
         [0.0, 0.0, 1.0],
     ];
     let mm: Mat3 = m.map(|row| row.map(|x| x / scale));
-    let r: Mat3 = std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|q| ki[i][q] * mm[q][j]).sum()));
+    let r: Mat3 =
+        std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|q| ki[i][q] * mm[q][j]).sum()));
     let t: [f64; 3] = std::array::from_fn(|i| (0..3).map(|q| ki[i][q] * p4[q] / scale).sum());
     let r = nearest_rotation(&r)?;
     let all = k.iter().flatten().chain(r.iter().flatten()).chain(&t);
-    all.into_iter().all(|x| x.is_finite()).then_some(Resection { k, r, t })
+    all.into_iter()
+        .all(|x| x.is_finite())
+        .then_some(Resection { k, r, t })
 }
 
 /// The rotation nearest to `m` in the Frobenius norm (U Vᵀ of its SVD, det +1).
@@ -151,7 +167,9 @@ fn nearest_rotation(m: &Mat3) -> Option<Mat3> {
     let a = Mat::<f64>::from_fn(3, 3, |i, j| m[i][j]);
     let svd = a.thin_svd().ok()?;
     let (u, v) = (svd.U(), svd.V());
-    let mut r: Mat3 = std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| u[(i, k)] * v[(j, k)]).sum()));
+    let mut r: Mat3 = std::array::from_fn(|i| {
+        std::array::from_fn(|j| (0..3).map(|k| u[(i, k)] * v[(j, k)]).sum())
+    });
     if det3(&r) < 0.0 {
         let s = svd.S().column_vector();
         let kmin = (0..3).min_by(|&i, &j| s[i].total_cmp(&s[j])).unwrap_or(2);
@@ -172,7 +190,8 @@ mod tests {
     use crate::rodrigues::rvec_to_matrix;
 
     fn project(k: &Mat3, r: &Mat3, t: &[f64; 3], x: [f64; 3]) -> [f64; 2] {
-        let xc: [f64; 3] = std::array::from_fn(|i| (0..3).map(|j| r[i][j] * x[j]).sum::<f64>() + t[i]);
+        let xc: [f64; 3] =
+            std::array::from_fn(|i| (0..3).map(|j| r[i][j] * x[j]).sum::<f64>() + t[i]);
         [
             k[0][0] * xc[0] / xc[2] + k[0][1] * xc[1] / xc[2] + k[0][2],
             k[1][1] * xc[1] / xc[2] + k[1][2],
@@ -188,7 +207,11 @@ mod tests {
         let pairs: Vec<_> = (0..60)
             .map(|i| {
                 let f = i as f64;
-                let x = [3.0 * (f * 0.37).sin(), 0.2 * (f * 1.3).cos(), 0.3 + 0.3 * (f * 0.71).sin()];
+                let x = [
+                    3.0 * (f * 0.37).sin(),
+                    0.2 * (f * 1.3).cos(),
+                    0.3 + 0.3 * (f * 0.71).sin(),
+                ];
                 (x, project(&k, &r, &t, x))
             })
             .collect();
@@ -208,7 +231,12 @@ mod tests {
         assert!(dlt_resection(&[x; 5]).is_none());
         assert!(dlt_resection(&[x; 10]).is_none());
         let mut v: Vec<_> = (0..8)
-            .map(|i| ([i as f64, (i * i) as f64, 1.0 + i as f64 * 0.1], [i as f64, 2.0 * i as f64]))
+            .map(|i| {
+                (
+                    [i as f64, (i * i) as f64, 1.0 + i as f64 * 0.1],
+                    [i as f64, 2.0 * i as f64],
+                )
+            })
             .collect();
         v[3].1[0] = f64::NAN;
         assert!(dlt_resection(&v).is_none());

@@ -66,7 +66,9 @@ pub fn matrix_to_rvec(m: &Mat3) -> [f64; 3] {
 /// [`rvec_to_matrix`] over generic scalars (dual numbers, for a rotation that is a variable). Below
 /// θ = 1e−6 rad it is the second-order series I + [r]× + [r]×²/2, whose derivatives at r = 0 are exact
 /// (the closed form divides by θ).
-pub fn rvec_to_matrix_generic<T: num_dual::DualNum<Primitive = f64> + Copy>(r: [T; 3]) -> [[T; 3]; 3] {
+pub fn rvec_to_matrix_generic<T: num_dual::DualNum<Primitive = f64> + Copy>(
+    r: [T; 3],
+) -> [[T; 3]; 3] {
     let th2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
     let (a, b) = if th2.re() < 1e-12 {
         (T::one(), T::from(0.5))
@@ -75,7 +77,11 @@ pub fn rvec_to_matrix_generic<T: num_dual::DualNum<Primitive = f64> + Copy>(r: [
         (th.sin() / th, (T::one() - th.cos()) / th2)
     };
     // R = I + a·[r]× + b·[r]×², [r]×² = r rᵀ − θ² I.
-    let w = [[T::zero(), -r[2], r[1]], [r[2], T::zero(), -r[0]], [-r[1], r[0], T::zero()]];
+    let w = [
+        [T::zero(), -r[2], r[1]],
+        [r[2], T::zero(), -r[0]],
+        [-r[1], r[0], T::zero()],
+    ];
     std::array::from_fn(|i| {
         std::array::from_fn(|j| {
             let id = if i == j { T::one() } else { T::zero() };
@@ -102,7 +108,11 @@ mod generic_tests {
         }
         // dR/dr_z at 0 is [e_z]×.
         use num_dual::Dual64;
-        let r = [Dual64::from(0.0), Dual64::from(0.0), Dual64::from(0.0).derivative()];
+        let r = [
+            Dual64::from(0.0),
+            Dual64::from(0.0),
+            Dual64::from(0.0).derivative(),
+        ];
         let m = rvec_to_matrix_generic(r);
         assert_eq!((m[1][0].eps, m[0][1].eps, m[2][2].eps), (1.0, -1.0, 0.0));
         assert!(m[0][0].re.is_finite());

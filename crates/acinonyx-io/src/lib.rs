@@ -73,6 +73,7 @@ mod detections;
 mod encoder;
 mod error;
 mod h5;
+mod kinetic;
 mod limits;
 mod scene;
 mod sleap;
@@ -92,6 +93,10 @@ pub use encoder::{
 };
 pub use error::{IoError, Result};
 pub use h5::{decoded_limit, parse_dlc_h5, read_dlc_h5, MAX_DECODED_FACTOR};
+pub use kinetic::{
+    parse_kinetic_points, read_kinetic_meta, read_kinetic_points, read_recovered_calibration,
+    KineticMeta, KineticPoint, RecoveredCamera,
+};
 pub use limits::*;
 pub use scene::{
     find_scene, parse_scene, read_scene, scene_from_json, Scene, SceneCamera, ROTATION_TOL,
