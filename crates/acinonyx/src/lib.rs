@@ -28,6 +28,7 @@
 
 pub mod arrays;
 pub mod batch;
+pub mod camera_fit;
 pub mod options;
 pub mod output;
 pub mod physics;
