@@ -50,6 +50,31 @@ enum Command {
         #[command(subcommand)]
         command: PriorCommand,
     },
+    /// Convert a dataset's trial into a trial folder.
+    Import {
+        #[command(subcommand)]
+        command: ImportCommand,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum ImportCommand {
+    /// A force-plate trial of the K-FTE publication (meta.json, meas2d_recovered.csv,
+    /// kinematic_multiview.json, calibration_recovered.json if any): metadata.json, calibration.toml and
+    /// points2d/; cameras without a recovered calibration are fitted to the published reprojections.
+    Kinetic(KineticArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct KineticArgs {
+    /// The kinetic trial folder.
+    src: PathBuf,
+    /// The trial folder to write (all-or-nothing).
+    #[arg(long)]
+    out: PathBuf,
+    /// Fit every camera, also where calibration_recovered.json exists (prints the fit against it).
+    #[arg(long)]
+    refit_cameras: bool,
 }
 
 #[derive(Subcommand, Debug)]
@@ -236,6 +261,16 @@ fn main() {
         Command::Prior {
             command: PriorCommand::Train(a),
         } => acinonyx_prior::run_train(&a),
+        Command::Import {
+            command: ImportCommand::Kinetic(a),
+        } => acinonyx::kinetic::import_kinetic(
+            &a.src,
+            &a.out,
+            &acinonyx::kinetic::KineticOptions {
+                refit_cameras: a.refit_cameras,
+            },
+        )
+        .map(|imp| print!("{}", acinonyx::kinetic::describe(&imp))),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

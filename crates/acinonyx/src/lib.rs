@@ -29,6 +29,7 @@
 pub mod arrays;
 pub mod batch;
 pub mod camera_fit;
+pub mod kinetic;
 pub mod options;
 pub mod output;
 pub mod physics;
