@@ -56,6 +56,12 @@
 //! scene. metadata.json's `cameras` list (or a calibration.toml's camera names), when given, names the scene's
 //! cameras in order and the files are matched to it by name; without it `cam<k>` is scene camera `k − 1`.
 //!
+//! **Force-plate trials** ([`read_kinetic_meta`], [`read_kinetic_points`], [`read_recovered_calibration`]): the
+//! K-FTE publication's `meta.json` (animal, fps, camera order, sync offsets), `meas2d_recovered.csv` (header
+//! naming `camera, video_frame, fe0, marker, u_meas, v_meas, u_gt_reproj, v_gt_reproj` in any order) and
+//! `calibration_recovered.json` (pinhole K, k1 k2 p1 p2, R, t per camera); the facade turns them into a trial
+//! folder (`acinonyx import kinetic`).
+//!
 //! **Rotating cameras** ([`read_encoder_csv`], [`read_mounts`]): `encoder/<camera>.csv` (`frame,angle_rad`, the
 //! published encoder angle of each video frame) for each camera on a motor, and `encoder/mount.json` (each
 //! camera's R_CM, c_CM); docs/rig-format.md. [`load_trial`] reads them into [`Trial::encoders`] and
