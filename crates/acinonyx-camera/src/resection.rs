@@ -81,7 +81,7 @@ pub fn dlt_resection(pairs: &[([f64; 3], [f64; 2])]) -> Option<Resection> {
     let s = svd.S().column_vector();
     let mut order: Vec<usize> = (0..12).collect();
     order.sort_by(|&i, &j| s[i].total_cmp(&s[j]));
-    if !(s[order[1]] > 1e-12 * s[order[11]]) {
+    if s[order[1]].is_nan() || s[order[1]] <= 1e-12 * s[order[11]] {
         return None;
     }
     let v = svd.V().col(order[0]);
@@ -113,7 +113,7 @@ pub fn dlt_resection(pairs: &[([f64; 3], [f64; 2])]) -> Option<Resection> {
     let mut m: Mat3 = std::array::from_fn(|r| [p[r][0], p[r][1], p[r][2]]);
     let mut p4 = [p[0][3], p[1][3], p[2][3]];
     let d = det3(&m);
-    if !(d.abs() > 0.0) || !d.is_finite() {
+    if d == 0.0 || !d.is_finite() {
         return None;
     }
     if d < 0.0 {
@@ -129,7 +129,7 @@ pub fn dlt_resection(pairs: &[([f64; 3], [f64; 2])]) -> Option<Resection> {
         for j in 0..=i {
             let s: f64 = f[i][j] - (0..j).map(|k| l[i][k] * l[j][k]).sum::<f64>();
             if i == j {
-                if !(s > 0.0) {
+                if s.is_nan() || s <= 0.0 {
                     return None;
                 }
                 l[i][i] = s.sqrt();

@@ -117,7 +117,7 @@ fn force_plate_trials_convert_and_their_physics_obeys_newton_with_sane_forces() 
         ]);
         eprint!("{conv}");
         for (rms, _) in fit_rms(&conv) {
-            if !(rms <= 1e-3) {
+            if rms.is_nan() || rms > 1e-3 {
                 failures.push(format!("{name}: a fitted camera's RMS {rms} px > 1e-3"));
             }
         }

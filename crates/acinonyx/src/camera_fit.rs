@@ -76,7 +76,7 @@ impl CostFunction for PairCost {
             None => {
                 let p: [f64; 8] = std::array::from_fn(|i| pi[i]);
                 let xc = camera_point([pw[0], pw[1], pw[2]], [pt[0], pt[1], pt[2]], self.y);
-                if !(xc[2] > 1e-9) {
+                if xc[2].is_nan() || xc[2] <= 1e-9 {
                     return false;
                 }
                 let uv = pixel(&p, xc);
@@ -90,7 +90,7 @@ impl CostFunction for PairCost {
                 let w: [D14; 3] = std::array::from_fn(|i| var(pw[i], 8 + i));
                 let t: [D14; 3] = std::array::from_fn(|i| var(pt[i], 11 + i));
                 let xc = camera_point(w, t, self.y);
-                if !(xc[2].re > 1e-9) {
+                if xc[2].re.is_nan() || xc[2].re <= 1e-9 {
                     return false;
                 }
                 let uv = pixel(&p, xc);
@@ -125,7 +125,7 @@ pub fn pixel_errors(
         .map(|(x, uv)| {
             let xc: [f64; 3] =
                 std::array::from_fn(|i| (0..3).map(|j| r[i][j] * x[j]).sum::<f64>() + t[i]);
-            if !(xc[2] > 1e-9) {
+            if xc[2].is_nan() || xc[2] <= 1e-9 {
                 return f64::INFINITY;
             }
             let q = pixel(&p, xc);
