@@ -14,7 +14,7 @@ cd "$(dirname "$0")"
 secs="${1:-6}"
 data="${2:-../../shared/data}"
 triple="$(rustc -vV | sed -n 's/^host: //p')"
-targets=(dlc_csv dlc_h5 points_csv scene_json metadata_json skeleton_toml skeleton_json prior_file states_csv anipose_toml)
+targets=(dlc_csv dlc_h5 points_csv kinetic_csv scene_json metadata_json skeleton_toml skeleton_json prior_file states_csv anipose_toml)
 
 export RUSTFLAGS="--cfg fuzzing -Cpasses=sancov-module -Cllvm-args=-sanitizer-coverage-level=4 \
 -Cllvm-args=-sanitizer-coverage-inline-8bit-counters -Cllvm-args=-sanitizer-coverage-pc-table \
@@ -36,6 +36,7 @@ if [ -d "$data" ]; then
   seed dlc_csv "$data"/lily/dlc/cam1.csv
   seed dlc_h5 "$data"/lily/dlc/cam1.h5
   seed points_csv "$data"/testset/*/points2d/cam1.csv
+  seed kinetic_csv "$data"/kinetic/*/meas2d_recovered.csv
   seed scene_json "$data"/lily/extrinsic_calib/*.json "$data"/testset/*/extrinsic_calib/*.json
   seed metadata_json "$data"/lily/metadata.json "$data"/testset/*/metadata.json
   seed states_csv "$data"/priors/dataset_full_pose.csv
