@@ -177,8 +177,8 @@ pub fn import_kinetic(src: &Path, out: &Path, opts: &KineticOptions) -> Result<K
                 (rc.k, rc.d, rc.r, rc.t, CameraSource::Recovered, None, None)
             }
             _ => {
-                let fit = fit_pinhole_camera(name, &pairs)
-                    .with_context(|| format!("{}: camera {name}", src.display()))?;
+                let fit =
+                    fit_pinhole_camera(name, &pairs).with_context(|| src.display().to_string())?;
                 let versus = rec.map(|rc| {
                     let proj = |k: &[[f64; 3]; 3], d, r, t| {
                         pairs
