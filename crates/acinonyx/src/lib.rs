@@ -28,6 +28,8 @@
 
 pub mod arrays;
 pub mod batch;
+pub mod camera_fit;
+pub mod kinetic;
 pub mod options;
 pub mod output;
 pub mod physics;
