@@ -313,6 +313,9 @@ fn fte(
     }
     add_priors(&mut fp)?;
     let mut heading_race = None;
+    // With raced starts: the initialisation's own start, solved to convergence too when another start
+    // won the race, so that the kept solution's objective is never above the single start's.
+    let mut fallback: Option<FteProblem> = None;
     if candidates.len() > 1 {
         // Each start solved for a few iterations of the full problem; the lowest objective goes on
         // to convergence.
@@ -321,8 +324,8 @@ fn fte(
             ..options.solver.clone()
         };
         let mut costs = vec![];
-        let mut best: Option<(f64, usize, FteProblem)> = None;
-        for (i, c) in candidates.iter().enumerate() {
+        let mut raced = vec![];
+        for c in &candidates {
             let mut qc = c.clone();
             if let Some(pr) = prior.as_ref().filter(|_| seeded) {
                 priors::seed_pose(&mut qc, skeleton, pr)?;
@@ -330,18 +333,22 @@ fn fte(
             let mut fc = acinonyx_fte::build(input, options, &qc)?;
             add_priors(&mut fc)?;
             let sc = fc.problem.solve(&race);
-            let cost = if sc.final_cost.is_finite() {
+            costs.push(if sc.final_cost.is_finite() {
                 sc.final_cost
             } else {
                 f64::INFINITY
-            };
-            costs.push(cost);
-            if best.as_ref().is_none_or(|b| cost < b.0) {
-                best = Some((cost, i, fc));
-            }
+            });
+            raced.push(fc);
         }
-        let (_, chosen, fc) = best.expect("several candidates");
-        fp = fc;
+        let chosen = (1..costs.len()).fold(0, |b, i| if costs[i] < costs[b] { i } else { b });
+        let mut raced = raced.into_iter();
+        let first = raced.next().expect("several candidates");
+        fp = if chosen == 0 {
+            first
+        } else {
+            fallback = Some(first);
+            raced.nth(chosen - 1).expect("the chosen start")
+        };
         heading_race = Some(json!({
             "starts": candidates.len(),
             "chosen": chosen,
@@ -358,6 +365,19 @@ fn fte(
             cost: it.cost,
         })
     });
+    if let Some(mut f0) = fallback {
+        let s0 = f0.problem.solve(&options.solver);
+        let kept_first = s0.final_cost.is_finite() && !(s.final_cost < s0.final_cost);
+        if let Some(h) = heading_race.as_mut() {
+            h["first_start_final_cost"] = json!(s0.final_cost);
+            h["chosen_final_cost"] = json!(s.final_cost);
+            h["kept"] = if kept_first { json!(0) } else { h["chosen"].clone() };
+        }
+        if kept_first {
+            fp = f0;
+            s = s0;
+        }
+    }
     check_solved(&s, "the solve")?;
     let block_values = |fp: &FteProblem| -> Vec<Vec<f64>> {
         fp.blocks
