@@ -140,15 +140,19 @@ pub(crate) fn monocular_init(
     Ok(starts.swap_remove(0).1)
 }
 
-/// Every start of [`monocular_init`]'s step 2, best first: (the rigid-trunk fit's objective, the
-/// coordinates per frame). With [`Options::monocular_headings`] these include the eight headings
-/// around the line of sight, for a caller that solves the full problem from several of them.
+/// A start of the monocular initialisation: the rigid-trunk fit's objective and the coordinates per
+/// frame.
+pub(crate) type MonocularStart = (f64, Vec<Vec<f64>>);
+
+/// Every start of [`monocular_init`]'s step 2, best first. With [`Options::monocular_headings`] these
+/// include the paths at the depths of eight headings around the line of sight, for a caller that
+/// solves the full problem from several of them.
 pub(crate) fn monocular_starts(
     input: &Input,
     opts: &Options,
     zp: &ZeroPose,
     t: &[f64],
-) -> Result<Vec<(f64, Vec<Vec<f64>>)>, FteError> {
+) -> Result<Vec<MonocularStart>, FteError> {
     let sk = &input.skeleton;
     let nf = input.n_frames();
     let cam = &input.cameras[0];
@@ -314,7 +318,7 @@ pub(crate) fn monocular_starts(
     // Heading from the rigid fit; position from the path (the rigid trunk's depth is biased by the
     // spread of its shoulder and hip markers, the long axis's apparent length is not: on the test set's
     // four trials the fitted positions gave a mean MPE of 349 mm, the path's 182 mm).
-    let mut out: Vec<(f64, Vec<Vec<f64>>)> = starts
+    let mut out: Vec<MonocularStart> = starts
         .into_iter()
         .zip(fits)
         .map(|((_, pts), (cost, x))| {
