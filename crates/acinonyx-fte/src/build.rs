@@ -1,6 +1,9 @@
 //! The FTE problem: one bounded parameter block per frame, a measurement residual block per frame, the
 //! constant-acceleration model and, with one camera, the no-side-slip term.
 
+use crate::encoder::{
+    EncoderMeasurement, EncoderMotion, EncoderRefinement, TurningCamera, TurningFrameMeasurements,
+};
 use crate::problem::{
     ConstantAcceleration, FrameMeasurements, GroundContact, Obs, SideSlip, SparseRows,
 };
@@ -44,6 +47,24 @@ pub struct FteProblem {
 
 /// Build the FTE problem from initial coordinates.
 pub fn build(input: &Input, opts: &Options, q0: &[Vec<f64>]) -> Result<FteProblem, FteError> {
+    Ok(build_with_encoders(input, opts, q0, None)?.0)
+}
+
+/// The angle blocks of `--refine-encoder`: per camera of the input, `None` for a fixed camera (or with
+/// the refinement off), else the parameter block of its encoder angle at each input frame.
+pub type EncoderBlocks = Vec<Option<Vec<usize>>>;
+
+/// [`build`], and with `refine` the encoder angle of each frame of each camera on a motor
+/// ([`Input::turning`]) as a parameter block ([`crate::encoder`]): an [`EncoderMeasurement`] on every frame
+/// with a logged angle, an [`EncoderMotion`] over every four consecutive frames, and the frames'
+/// reprojections as [`TurningFrameMeasurements`]. Without `refine`, or without a turning camera, the
+/// blocks are `None` and the problem is [`build`]'s.
+pub fn build_with_encoders(
+    input: &Input,
+    opts: &Options,
+    q0: &[Vec<f64>],
+    refine: Option<&EncoderRefinement>,
+) -> Result<(FteProblem, EncoderBlocks), FteError> {
     input.validate()?;
     let sk = &input.skeleton;
     let mut p = Problem::new();
@@ -53,6 +74,58 @@ pub fn build(input: &Input, opts: &Options, q0: &[Vec<f64>]) -> Result<FteProble
         p.set_bounds(b, &lo, &hi);
     }
     let loss: Arc<dyn LossFunction> = Arc::new(opts.loss);
+    let mut enc_blocks: EncoderBlocks = vec![None; input.cameras.len()];
+    if let Some(rf) = refine {
+        if !(rf.sd_rad.is_finite()
+            && rf.sd_rad > 0.0
+            && rf.accel_sd.is_finite()
+            && rf.accel_sd > 0.0)
+        {
+            return Err(FteError::Input(format!(
+                "encoder refinement: the angle σ ({} rad) and the acceleration σ ({} rad/s²) must be positive",
+                rf.sd_rad, rf.accel_sd
+            )));
+        }
+        for (c, t) in input.turning.iter().enumerate().take(input.cameras.len()) {
+            let Some(t) = t else { continue };
+            if t.angles.len() != input.n_frames() || t.logged.len() != input.n_frames() {
+                return Err(FteError::Input(format!(
+                    "camera {}: encoder angles do not match the frames",
+                    input.cameras[c].name
+                )));
+            }
+            let b: Vec<usize> = t
+                .angles
+                .iter()
+                .map(|&a| p.add_parameter_block(&[a]))
+                .collect();
+            for (f, &bf) in b.iter().enumerate() {
+                if t.logged[f] {
+                    p.add_residual_block(
+                        "encoder",
+                        Box::new(EncoderMeasurement {
+                            logged: t.angles[f],
+                            sd: rf.sd_rad,
+                        }),
+                        None,
+                        &[bf],
+                    );
+                }
+            }
+            for n in 3..b.len() {
+                p.add_residual_block(
+                    "encoder_motion",
+                    Box::new(EncoderMotion {
+                        fps2: input.fps * input.fps,
+                        sd: rf.accel_sd,
+                    }),
+                    None,
+                    &[b[n - 3], b[n - 2], b[n - 1], b[n]],
+                );
+            }
+            enc_blocks[c] = Some(b);
+        }
+    }
     let (mut used, mut dropped) = (0, 0);
     for f in 0..input.n_frames() {
         let ext = input.extrinsics(f)?;
@@ -72,7 +145,34 @@ pub fn build(input: &Input, opts: &Options, q0: &[Vec<f64>]) -> Result<FteProble
             }
         }
         used += obs.len();
-        if !obs.is_empty() {
+        let mut turning = vec![];
+        let mut tblocks = vec![blocks[f]];
+        for (c, b) in enc_blocks.iter().enumerate() {
+            if let (Some(b), Some(Some(t))) = (b, input.turning.get(c)) {
+                if obs.iter().any(|o| o.camera == c) {
+                    turning.push(TurningCamera {
+                        camera: c,
+                        zero: t.zero,
+                        mount: t.mount,
+                    });
+                    tblocks.push(b[f]);
+                }
+            }
+        }
+        if !turning.is_empty() {
+            p.add_residual_block(
+                "measurement",
+                Box::new(TurningFrameMeasurements {
+                    skeleton: sk.clone(),
+                    cameras: input.cameras.clone(),
+                    extrinsics: ext,
+                    turning,
+                    obs,
+                }),
+                Some(loss.clone()),
+                &tblocks,
+            );
+        } else if !obs.is_empty() {
             p.add_residual_block(
                 "measurement",
                 Box::new(FrameMeasurements {
@@ -126,12 +226,15 @@ pub fn build(input: &Input, opts: &Options, q0: &[Vec<f64>]) -> Result<FteProble
             );
         }
     }
-    Ok(FteProblem {
-        problem: p,
-        blocks,
-        used,
-        dropped,
-    })
+    Ok((
+        FteProblem {
+            problem: p,
+            blocks,
+            used,
+            dropped,
+        },
+        enc_blocks,
+    ))
 }
 
 /// The markers that can touch the ground: those within 5 cm of the lowest marker at the zero pose

@@ -22,6 +22,9 @@ pub struct Input {
     pub points: Vec<Vec<Vec<Option<Point2>>>>,
     /// Height of the ground plane (world z, m).
     pub ground_z: f64,
+    /// Per camera: its motor, zero pose and angles if it is on a motor (`encoder/<camera>.csv`); empty
+    /// or shorter than `cameras` where no camera turns. What `--refine-encoder` refines.
+    pub turning: Vec<Option<crate::encoder::Turning>>,
 }
 
 /// Settings of a reconstruction.
@@ -116,6 +119,7 @@ impl Input {
         end: i64,
         fps: f64,
     ) -> Result<Input, FteError> {
+        let mut turning_all = vec![];
         let cameras = (0..trial.cameras.len())
             .map(|i| {
                 let c = trial.scene_camera(i);
@@ -142,6 +146,10 @@ impl Input {
                     ))
                 })
                 .and_then(|cam| rotating_pose(trial, i, cam, start, end))
+                .map(|(cam, t)| {
+                    turning_all.push(t);
+                    cam
+                })
             })
             .collect::<Result<Vec<_>, _>>()?;
         let markers = skeleton.marker_names();
@@ -149,6 +157,22 @@ impl Input {
             .reconstruction_frames(Some(start), Some(end))
             .map_err(|e| FteError::Input(e.to_string()))?;
         let frames: Vec<i64> = (start..=end).collect();
+        let turning = turning_all
+            .into_iter()
+            .map(|t| {
+                t.map(|(first, mut t): (i64, crate::encoder::Turning)| {
+                    let pick = |v: &[f64]| -> Vec<f64> {
+                        frames.iter().map(|&f| v[(f - first) as usize]).collect()
+                    };
+                    t.angles = pick(&t.angles);
+                    t.logged = frames
+                        .iter()
+                        .map(|&f| t.logged[(f - first) as usize])
+                        .collect();
+                    t
+                })
+            })
+            .collect();
         let mut points = vec![];
         for det in &trial.detections {
             let track = det
@@ -173,6 +197,7 @@ impl Input {
             fps,
             points,
             ground_z: trial.metadata.ground_plane_height.unwrap_or(0.0),
+            turning,
         })
     }
 
@@ -235,19 +260,23 @@ impl Input {
 /// mount's chain ([`MotorMount::extrinsics`]; without `encoder/mount.json` the no-lever-arm model). Every
 /// frame where the camera has 2-D points needs its angle; frames without points and without an angle (no
 /// effect on the solve) take the angle interpolated linearly between the nearest listed frames, or the
-/// nearest listed angle beyond the ends. Cameras without encoder angles keep their fixed pose.
+/// nearest listed angle beyond the ends. Cameras without encoder angles keep their fixed pose. Also
+/// returned for a camera on a motor: the first frame and its [`Turning`](crate::encoder::Turning) over
+/// `start..=end`.
+type TurningAt = Option<(i64, crate::encoder::Turning)>;
+
 fn rotating_pose(
     trial: &acinonyx_io::Trial,
     i: usize,
     mut cam: Camera,
     start: i64,
     end: i64,
-) -> Result<Camera, FteError> {
+) -> Result<(Camera, TurningAt), FteError> {
     let Some(enc) = trial.encoders.get(i).and_then(Option::as_ref) else {
-        return Ok(cam);
+        return Ok((cam, None));
     };
     let Pose::Fixed(zero) = cam.pose else {
-        return Ok(cam);
+        return Ok((cam, None));
     };
     let mount = match trial.mounts.get(&trial.cameras[i]) {
         Some(m) => MotorMount {
@@ -259,7 +288,9 @@ fn rotating_pose(
     let det = &trial.detections[i];
     let frames: Vec<i64> = (start..=end).collect();
     let mut extrinsics = Vec::with_capacity(frames.len());
+    let (mut angles, mut logged) = (vec![], vec![]);
     for &f in &frames {
+        logged.push(enc.at(f).is_some());
         let theta = match enc.at(f) {
             Some(a) => a,
             None if det
@@ -285,6 +316,7 @@ fn rotating_pose(
                 }
             }
         };
+        angles.push(theta);
         extrinsics.push(mount.extrinsics(&zero, theta));
     }
     cam.pose = Pose::PerFrame { frames, extrinsics };
@@ -295,5 +327,11 @@ fn rotating_pose(
             trial.cameras[i]
         ))
     })?;
-    Ok(cam)
+    let turning = crate::encoder::Turning {
+        zero,
+        mount,
+        angles,
+        logged,
+    };
+    Ok((cam, Some((start, turning))))
 }

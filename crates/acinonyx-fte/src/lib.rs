@@ -21,6 +21,7 @@
 // Index loops over frames, cameras and markers mirror the formulas of the reference documents.
 #![allow(clippy::needless_range_loop)]
 
+pub mod encoder;
 pub mod priors;
 pub mod problem;
 
@@ -35,7 +36,7 @@ mod triangulation;
 mod uncertainty;
 mod zero_pose;
 
-pub use build::{build, FteProblem};
+pub use build::{build, build_with_encoders, EncoderBlocks, FteProblem};
 pub use evaluate::{acinoset_objective, reprojection_errors, stats, without_gross_outliers};
 pub use init::{initial_candidates, initialise};
 pub use input::{

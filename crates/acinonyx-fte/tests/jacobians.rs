@@ -475,3 +475,89 @@ fn ground_contact_below_and_above_the_plane() {
         assert!(err < TOL, "trial {trial}: relative error {err:e}");
     }
 }
+
+/// `--refine-encoder`'s blocks: the reprojections of a frame with two cameras on motors (lever arm and
+/// tilt) whose angles are parameter blocks, the logged-angle measurement and the angles'
+/// constant-acceleration model; and the turning block's residuals are the fixed block's at the chain's
+/// extrinsics of the same angles.
+#[test]
+fn encoder_refinement_blocks() {
+    use acinonyx_camera::MotorMount;
+    use acinonyx_fte::encoder::{
+        EncoderMeasurement, EncoderMotion, TurningCamera, TurningFrameMeasurements,
+    };
+    let mut rng = StdRng::seed_from_u64(11);
+    for sk in [acinoset(), cheetah24("acinoset")] {
+        let sk = Arc::new(sk);
+        for lens in [Lens::Fisheye, Lens::RadTan] {
+            let cams = Arc::new(cameras(lens));
+            let mounts = [
+                MotorMount::from_angles(0.03, -0.04, 0.02, [0.25, 0.02, -0.2]),
+                MotorMount::from_angles(-0.02, 0.03, -0.01, [-0.05, -0.01, -0.3]),
+            ];
+            let turning: Vec<TurningCamera> = [0usize, 2]
+                .iter()
+                .zip(mounts)
+                .map(|(&c, mount)| TurningCamera {
+                    camera: c,
+                    zero: *cams[c].extrinsics_at(0).unwrap(),
+                    mount,
+                })
+                .collect();
+            for trial in 0..4 {
+                let q = random_pose(&sk, &mut rng, 0.3);
+                let q_obs: Vec<f64> = q
+                    .iter()
+                    .map(|v| v + rng.random_range(-0.02..0.02))
+                    .collect();
+                let th = [rng.random_range(-0.1..0.1), rng.random_range(-0.1..0.1)];
+                let obs = observations(&sk, &cams, &q_obs);
+                let cost = TurningFrameMeasurements {
+                    skeleton: sk.clone(),
+                    cameras: cams.clone(),
+                    extrinsics: cams.iter().map(|c| *c.extrinsics_at(0).unwrap()).collect(),
+                    turning: turning.clone(),
+                    obs: obs.clone(),
+                };
+                let err = check_jacobians(&cost, &[&q, &[th[0]], &[th[1]]], STEP);
+                eprintln!(
+                    "turning {} {lens:?} pose {trial}: worst relative error {err:.1e}",
+                    sk.name()
+                );
+                assert!(
+                    err < TOL,
+                    "turning {} {lens:?} pose {trial}: {err:e}",
+                    sk.name()
+                );
+                // The same residuals as the fixed block at the chain's extrinsics.
+                let mut fixed = measurements(&sk, &cams, obs);
+                for (t, &a) in turning.iter().zip(&th) {
+                    fixed.extrinsics[t.camera] = t.mount.extrinsics(&t.zero, a);
+                }
+                let m = cost.num_residuals();
+                let (mut r1, mut r2) = (vec![0.0; m], vec![0.0; m]);
+                assert!(cost.evaluate(&[&q, &[th[0]], &[th[1]]], &mut r1, None));
+                assert!(fixed.evaluate(&[&q], &mut r2, None));
+                for (a, b) in r1.iter().zip(&r2) {
+                    assert!((a - b).abs() < 1e-9, "{a} vs {b}");
+                }
+                // Turning the camera moves its pixels: the angle's column is not zero.
+                let mut jac: Vec<Vec<f64>> =
+                    vec![vec![0.0; m * q.len()], vec![0.0; m], vec![0.0; m]];
+                assert!(cost.evaluate(&[&q, &[th[0]], &[th[1]]], &mut r1, Some(&mut jac)));
+                assert!(jac[1].iter().map(|v| v.abs()).sum::<f64>() > 1.0);
+            }
+        }
+    }
+    let meas = EncoderMeasurement {
+        logged: 0.3,
+        sd: 2e-3,
+    };
+    assert!(check_jacobians(&meas, &[&[0.31]], STEP) < TOL);
+    let motion = EncoderMotion {
+        fps2: 90.0 * 90.0,
+        sd: 10.0,
+    };
+    let err = check_jacobians(&motion, &[&[0.1], &[0.12], &[0.15], &[0.2]], STEP);
+    assert!(err < TOL, "{err:e}");
+}

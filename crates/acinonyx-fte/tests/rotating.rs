@@ -230,3 +230,67 @@ fn a_frame_with_points_needs_an_angle() {
     let e = load(&dir).err().expect("an error");
     assert!(e.contains("cam9"), "{e}");
 }
+
+/// `--refine-encoder`: the logged angles carry a sync error (each frame's stamp off by N(0, 3 ms), so the
+/// angle is off by θ̇ × that); with the angles as parameter blocks, the refined angles are closer to the
+/// truth and the markers' MPE is lower than with the logged angles held fixed.
+#[test]
+fn refining_the_encoder_angles_undoes_a_sync_error() {
+    use acinonyx_fte::encoder::{reconstruct_refining_encoders, EncoderRefinement};
+    let d = tempfile::tempdir().unwrap();
+    let (dir, truth) = make_trial(d.path());
+    let mut rng = StdRng::seed_from_u64(5);
+    let sync = Normal::new(0.0, 3e-3).unwrap();
+    let h = 1e-6;
+    let mut logged = vec![vec![0.0; N]; 2];
+    for (c, l) in logged.iter_mut().enumerate() {
+        let mut csv = String::from("frame,angle_rad\n");
+        for n in 0..N {
+            // θ̇ (rad per frame) × the stamp's error (frames).
+            let rate = (theta_at(n as f64 + h) - theta_at(n as f64 - h)) / (2.0 * h);
+            l[n] = theta(n) + rate * sync.sample(&mut rng) * FPS;
+            csv.push_str(&format!("{n},{:.15}\n", l[n]));
+        }
+        write(&dir, &format!("encoder/cam{}.csv", c + 1), &csv);
+    }
+    let input = load(&dir).unwrap();
+    let fixed = mpe(&input, &truth);
+    let refine = EncoderRefinement {
+        sd_rad: 5e-3,
+        accel_sd: 300.0,
+    };
+    let (sol, angles) =
+        reconstruct_refining_encoders(&input, &Options::default(), &refine).unwrap();
+    assert!(angles[2].is_none(), "the static camera has no angles");
+    let rms =
+        |a: &[f64]| ((0..N).map(|n| (a[n] - theta(n)).powi(2)).sum::<f64>() / N as f64).sqrt();
+    let names: Vec<String> = input
+        .skeleton
+        .marker_names()
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let refined_mpe = metrics(
+        &Trajectory::new(input.frames.clone(), names.clone(), truth.to_vec()),
+        &Trajectory::new(input.frames.clone(), names, sol.positions),
+    )
+    .unwrap()
+    .mpe_mm
+    .unwrap();
+    for c in 0..2 {
+        let (before, after) = (rms(&logged[c]), rms(angles[c].as_ref().unwrap()));
+        eprintln!(
+            "cam{}: angle error RMS {:.2} → {:.2} mrad",
+            c + 1,
+            before * 1e3,
+            after * 1e3
+        );
+        assert!(after < 0.7 * before, "cam{}: {after} vs {before}", c + 1);
+    }
+    eprintln!("MPE: logged angles {fixed:.1} mm, refined {refined_mpe:.1} mm");
+    assert!(refined_mpe < fixed, "{refined_mpe} vs {fixed}");
+}
+
+fn theta_at(n: f64) -> f64 {
+    -0.35 + 0.7 * n / (N - 1) as f64 + 0.03 * (n * 0.7).sin()
+}

@@ -171,6 +171,7 @@ pub fn trial(s: Synth) -> (Input, Vec<Vec<[f64; 3]>>) {
             fps: FPS,
             points,
             ground_z: 0.0,
+            turning: vec![],
         },
         truth,
     )
