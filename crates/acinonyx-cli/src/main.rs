@@ -203,6 +203,20 @@ struct RunArgs {
     /// With --method physics: iteration budget of the physics solve.
     #[arg(long)]
     physics_iterations: Option<usize>,
+    /// Rotating cameras (encoder/<camera>.csv): make each frame's encoder angle of each camera on a motor
+    /// an unknown of the FTE problem, tied to the logged angle (σ --encoder-sd-mrad) and smoothed by a
+    /// constant-acceleration model (σ --encoder-accel-sd); writes encoder_refined.csv and the angles'
+    /// change under summary.json's `encoder_refinement`. Needs two or more cameras.
+    #[arg(long)]
+    refine_encoder: bool,
+    /// With --refine-encoder: σ of a logged encoder angle (mrad). The default is a 1 ms sync error of
+    /// the frame stamps at 2 rad/s (the quantisation, 0.018 mrad, is negligible beside it).
+    #[arg(long, default_value_t = acinonyx_fte::encoder::DEFAULT_ENCODER_SD_RAD * 1e3)]
+    encoder_sd_mrad: f64,
+    /// With --refine-encoder: σ of the motor's change of angular acceleration from one frame to the
+    /// next (rad/s²).
+    #[arg(long, default_value_t = acinonyx_fte::encoder::DEFAULT_ENCODER_ACCEL_SD)]
+    encoder_accel_sd: f64,
     /// Skip the SVG plots.
     #[arg(long)]
     no_plots: bool,
@@ -306,6 +320,12 @@ impl RunArgs {
             contacts: self.contacts.clone(),
             ground_height: self.ground_height,
             physics_iterations: self.physics_iterations,
+            refine_encoder: self.refine_encoder.then_some(
+                acinonyx_fte::encoder::EncoderRefinement {
+                    sd_rad: self.encoder_sd_mrad * 1e-3,
+                    accel_sd: self.encoder_accel_sd,
+                },
+            ),
         }
     }
 }

@@ -69,7 +69,36 @@ pub fn build_with_encoders(
     let sk = &input.skeleton;
     let mut p = Problem::new();
     let (lo, hi) = sk.bounds();
-    let blocks: Vec<usize> = q0.iter().map(|qf| p.add_parameter_block(qf)).collect();
+    // With the refinement, each frame's angle blocks follow its coordinates, so that the normal matrix
+    // stays banded in the natural (time) order.
+    let turning: Vec<(usize, &crate::encoder::Turning)> = match refine {
+        Some(_) => input
+            .turning
+            .iter()
+            .enumerate()
+            .take(input.cameras.len())
+            .filter_map(|(c, t)| t.as_ref().map(|t| (c, t)))
+            .collect(),
+        None => vec![],
+    };
+    for &(c, t) in &turning {
+        if t.angles.len() != input.n_frames() || t.logged.len() != input.n_frames() {
+            return Err(FteError::Input(format!(
+                "camera {}: encoder angles do not match the frames",
+                input.cameras[c].name
+            )));
+        }
+    }
+    let mut angle_blocks = vec![vec![]; turning.len()];
+    let mut blocks = Vec::with_capacity(q0.len());
+    for (f, qf) in q0.iter().enumerate() {
+        blocks.push(p.add_parameter_block(qf));
+        if f < input.n_frames() {
+            for (k, &(_, t)) in turning.iter().enumerate() {
+                angle_blocks[k].push(p.add_parameter_block(&[t.angles[f]]));
+            }
+        }
+    }
     for &b in &blocks {
         p.set_bounds(b, &lo, &hi);
     }
@@ -86,19 +115,7 @@ pub fn build_with_encoders(
                 rf.sd_rad, rf.accel_sd
             )));
         }
-        for (c, t) in input.turning.iter().enumerate().take(input.cameras.len()) {
-            let Some(t) = t else { continue };
-            if t.angles.len() != input.n_frames() || t.logged.len() != input.n_frames() {
-                return Err(FteError::Input(format!(
-                    "camera {}: encoder angles do not match the frames",
-                    input.cameras[c].name
-                )));
-            }
-            let b: Vec<usize> = t
-                .angles
-                .iter()
-                .map(|&a| p.add_parameter_block(&[a]))
-                .collect();
+        for (&(c, t), b) in turning.iter().zip(angle_blocks) {
             for (f, &bf) in b.iter().enumerate() {
                 if t.logged[f] {
                     p.add_residual_block(

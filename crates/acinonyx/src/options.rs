@@ -83,6 +83,10 @@ pub struct ReconstructOptions {
     /// `--method physics`: iteration budget of the physics solve (default
     /// [`acinonyx_physics::PhysicsOptions`]'s).
     pub physics_iterations: Option<usize>,
+    /// `--refine-encoder`: the encoder angle of each frame of each camera on a motor becomes a parameter
+    /// block of the FTE problem, tied to the logged angle and smoothed by a constant-acceleration model
+    /// ([`acinonyx_fte::encoder`]); `None`: the logged angles are used as they are.
+    pub refine_encoder: Option<acinonyx_fte::encoder::EncoderRefinement>,
 }
 
 impl Default for ReconstructOptions {
@@ -111,6 +115,7 @@ impl Default for ReconstructOptions {
             contacts: None,
             ground_height: None,
             physics_iterations: None,
+            refine_encoder: None,
         }
     }
 }
@@ -186,6 +191,23 @@ impl ReconstructOptions {
         if let Some(g) = self.ground_height {
             if !(g.is_finite() && g.abs() <= 1000.0) {
                 bail!("--ground-height must be a finite height (m), got {g}");
+            }
+        }
+        if let Some(r) = &self.refine_encoder {
+            if self.method != Method::Fte {
+                bail!("--refine-encoder applies to --method fte only");
+            }
+            if !(r.sd_rad.is_finite() && r.sd_rad > 0.0) {
+                bail!(
+                    "--encoder-sd-mrad must be a σ > 0 (mrad), got {}",
+                    r.sd_rad * 1e3
+                );
+            }
+            if !(r.accel_sd.is_finite() && r.accel_sd > 0.0) {
+                bail!(
+                    "--encoder-accel-sd must be a σ > 0 (rad/s²), got {}",
+                    r.accel_sd
+                );
             }
         }
         if self.physics_iterations == Some(0) {

@@ -33,6 +33,7 @@ pub const OUTPUT_FILES: &[&str] = &[
     "positions.c3d",
     "positions.npy",
     "pose-3d.csv",
+    "encoder_refined.csv",
 ];
 
 /// The file name an export gets in an output folder (`reconstruct --export`).
@@ -182,6 +183,9 @@ impl Reconstruction {
             "uncertainty.csv".into(),
             uncertainty_csv(&self.frames, &self.markers, &self.uncertainty).into_bytes(),
         ));
+        if let Some(e) = &self.encoder_refined {
+            files.push(("encoder_refined.csv".into(), e.clone().into_bytes()));
+        }
         if let Some(c) = &self.com {
             files.push(("com.csv".into(), com_csv(&self.frames, c)?.into_bytes()));
         }

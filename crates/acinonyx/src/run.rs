@@ -54,6 +54,15 @@ pub struct Reconstruction {
     pub scene: acinonyx_report::Scene,
     /// Every used observation's reprojection error by frame (reprojection.csv; for the report).
     pub observations: Vec<acinonyx_report::Observation>,
+    /// `--refine-encoder`: encoder_refined.csv (`camera,frame,angle_rad,logged_rad,change_mrad`: the
+    /// refined and the logged angle of every frame of every camera on a motor).
+    pub encoder_refined: Option<String>,
+}
+
+/// The result of `--refine-encoder`: the input at the refined angles, and the angles.
+struct Refined {
+    input: acinonyx_fte::Input,
+    angles: Vec<Option<Vec<f64>>>,
 }
 
 /// Run the reconstruction `opts.method` on a loaded trial. `progress` is called after every solver
@@ -85,6 +94,7 @@ pub fn reconstruct(
         .unwrap_or_else(|| acinonyx_fte::default_max_iterations(input.cameras.len(), seeded));
 
     let mut kinetics = None;
+    let mut refined: Option<Refined> = None;
     let (positions, states, uncertainty, mut summary) = match opts.method {
         Method::Tri => {
             let tri = acinonyx_fte::triangulate(input, opts.likelihood)?;
@@ -103,7 +113,8 @@ pub fn reconstruct(
             (tri, None, unc, s)
         }
         Method::Fte => {
-            let (q, s) = fte(trial, opts, &options, seeded, progress)?;
+            let (q, s, r) = fte(trial, opts, &options, seeded, progress)?;
+            refined = r;
             (q.0, Some(q.1), q.2, s)
         }
         Method::Physics => {
@@ -116,7 +127,7 @@ pub fn reconstruct(
                 }
                 None => None,
             };
-            let (kin, s_kin) = fte(trial, opts, &options, seeded, progress)?;
+            let (kin, s_kin, _) = fte(trial, opts, &options, seeded, progress)?;
             let run = crate::physics::physics_stage(trial, opts, dy, schedule, &kin.1, progress)?;
             let pos: Vec<Vec<Option<[f64; 3]>>> = run
                 .q
@@ -152,6 +163,11 @@ pub fn reconstruct(
         }
         let _ = c;
     }
+    // With --refine-encoder, the reprojections, the report and the scene are those at the refined angles.
+    let encoder_refined = refined
+        .as_ref()
+        .map(|r| encoder_refined_csv(input, &trial.trial.cameras, &r.angles));
+    let input = refined.as_ref().map_or(input, |r| &r.input);
     let uncertainty_summary = crate::uncertainty::summary(input, &positions, &uncertainty)?;
 
     // Reprojection statistics on the observations that pass the threshold.
@@ -226,6 +242,72 @@ pub fn reconstruct(
         summary,
         scene: crate::report::scene(input),
         observations,
+        encoder_refined,
+    })
+}
+
+/// encoder_refined.csv: per camera on a motor and frame, the refined and the logged angle (rad) and
+/// their difference (mrad).
+fn encoder_refined_csv(
+    logged: &acinonyx_fte::Input,
+    names: &[String],
+    angles: &[Option<Vec<f64>>],
+) -> String {
+    let mut out = String::from("camera,frame,angle_rad,logged_rad,change_mrad\n");
+    for (c, a) in angles.iter().enumerate() {
+        let (Some(a), Some(Some(t))) = (a, logged.turning.get(c)) else {
+            continue;
+        };
+        for (f, (&r, &l)) in a.iter().zip(&t.angles).enumerate() {
+            out.push_str(&format!(
+                "{},{},{:.9},{:.9},{:.4}\n",
+                names[c],
+                logged.frames[f],
+                r,
+                l,
+                (r - l) * 1e3
+            ));
+        }
+    }
+    out
+}
+
+/// summary.json's `encoder_refinement`: the settings and per camera the refined angles' change from the
+/// logged ones over the frames with a logged angle (mrad).
+fn encoder_summary(
+    logged: &acinonyx_fte::Input,
+    names: &[String],
+    angles: &[Option<Vec<f64>>],
+    r: &acinonyx_fte::encoder::EncoderRefinement,
+) -> Value {
+    let mut cams = serde_json::Map::new();
+    for (c, a) in angles.iter().enumerate() {
+        let (Some(a), Some(Some(t))) = (a, logged.turning.get(c)) else {
+            continue;
+        };
+        let d: Vec<f64> = a
+            .iter()
+            .zip(&t.angles)
+            .zip(&t.logged)
+            .filter(|(_, &l)| l)
+            .map(|((r, l), _)| (r - l) * 1e3)
+            .collect();
+        let n = d.len().max(1) as f64;
+        cams.insert(
+            names[c].clone(),
+            json!({
+                "frames": d.len(),
+                "mean_change_mrad": d.iter().sum::<f64>() / n,
+                "rms_change_mrad": (d.iter().map(|v| v * v).sum::<f64>() / n).sqrt(),
+                "max_abs_change_mrad": d.iter().fold(0.0f64, |m, v| m.max(v.abs())),
+            }),
+        );
+    }
+    json!({
+        "encoder_sd_mrad": r.sd_rad * 1e3,
+        "encoder_accel_sd_rad_s2": r.accel_sd,
+        "cameras": cams,
+        "file": "encoder_refined.csv",
     })
 }
 
@@ -236,6 +318,7 @@ type FteResult = (
         Vec<Vec<Option<[f64; 6]>>>,
     ),
     Value,
+    Option<Refined>,
 );
 
 /// A solve that stopped without a solution is an error naming why.
@@ -264,6 +347,18 @@ fn fte(
     let t0 = Instant::now();
     let input = &trial.input;
     let skeleton = &trial.skeleton;
+    let refine = opts.refine_encoder.as_ref();
+    if refine.is_some() {
+        if input.cameras.len() < 2 {
+            bail!("--refine-encoder needs at least two cameras (one camera cannot tell a turn of the camera from a move of the subject)");
+        }
+        if !input.turning.iter().any(Option::is_some) {
+            bail!(
+                "{}: --refine-encoder: no camera of the trial is on a motor (no encoder/<camera>.csv)",
+                trial.trial.dir.display()
+            );
+        }
+    }
     // With --mono-headings, every start of the monocular initialisation (best first).
     let mut candidates = vec![];
     let (q0, init_summary) = match &opts.init_states {
@@ -301,7 +396,7 @@ fn fte(
     if let Some(pr) = prior.as_ref().filter(|_| seeded) {
         priors::seed_pose(&mut q0, skeleton, pr)?;
     }
-    let mut fp = acinonyx_fte::build(input, options, &q0)?;
+    let (mut fp, mut enc_blocks) = acinonyx_fte::build_with_encoders(input, options, &q0, refine)?;
     if fp.used == 0 {
         bail!(
             "{}: no 2-D point passes the likelihood threshold {} in frames {}..={}: nothing to fit",
@@ -370,8 +465,25 @@ fn fte(
     let mut final_input = std::borrow::Cow::Borrowed(input);
     if let Some(px) = opts.outlier_px {
         let pos: Vec<Vec<[f64; 3]>> = q.iter().map(|qf| skeleton.markers(qf)).collect();
-        let (input2, removed) = acinonyx_fte::without_gross_outliers(input, &pos, px)?;
-        fp = acinonyx_fte::build(&input2, options, &q)?;
+        // The outliers are judged at the refined angles; the second solve refines again from the logged ones.
+        let at = match refine {
+            Some(_) => std::borrow::Cow::Owned(acinonyx_fte::encoder::with_encoder_angles(
+                input,
+                &acinonyx_fte::encoder::encoder_angles(&fp.problem, &enc_blocks),
+            )?),
+            None => std::borrow::Cow::Borrowed(input),
+        };
+        let (mut input2, removed) = acinonyx_fte::without_gross_outliers(&at, &pos, px)?;
+        input2.turning = input.turning.clone();
+        if refine.is_some() {
+            let logged: Vec<Option<Vec<f64>>> = input
+                .turning
+                .iter()
+                .map(|t| t.as_ref().map(|t| t.angles.clone()))
+                .collect();
+            input2 = acinonyx_fte::encoder::with_encoder_angles(&input2, &logged)?;
+        }
+        (fp, enc_blocks) = acinonyx_fte::build_with_encoders(&input2, options, &q, refine)?;
         final_input = std::borrow::Cow::Owned(input2);
         if fp.used == 0 {
             bail!("--outlier-px {px}: every 2-D point lies farther than {px} px from the first solution; nothing left to fit");
@@ -398,6 +510,23 @@ fn fte(
         .iter()
         .map(|qf| skeleton.markers(qf).into_iter().map(Some).collect())
         .collect();
+    let refined = match refine {
+        Some(_) => {
+            let angles = acinonyx_fte::encoder::encoder_angles(&fp.problem, &enc_blocks);
+            if angles.iter().flatten().flatten().any(|v| !v.is_finite()) {
+                bail!("--refine-encoder: a refined encoder angle is not finite; nothing written");
+            }
+            final_input = std::borrow::Cow::Owned(acinonyx_fte::encoder::with_encoder_angles(
+                &final_input,
+                &angles,
+            )?);
+            Some(Refined {
+                input: acinonyx_fte::encoder::with_encoder_angles(input, &angles)?,
+                angles,
+            })
+        }
+        None => None,
+    };
     let tu = Instant::now();
     let unc = acinonyx_fte::marker_uncertainty(&fp, &final_input, options)?;
     let uncertainty_seconds = tu.elapsed().as_secs_f64();
@@ -406,8 +535,12 @@ fn fte(
         .iter()
         .map(|row| row.iter().map(|c| Some(*c)).collect())
         .collect();
-    let (m_model, m_meas) =
-        acinonyx_fte::acinoset_objective(input, &q, opts.likelihood, &options.loss)?;
+    let (m_model, m_meas) = acinonyx_fte::acinoset_objective(
+        refined.as_ref().map_or(input, |r| &r.input),
+        &q,
+        opts.likelihood,
+        &options.loss,
+    )?;
     let mut sj = json!({
         "method": "fte",
         "prior": opts.prior.as_ref().map(|p| json!({"file": p.display().to_string(), "pose": !opts.no_pose_prior, "motion": !opts.no_motion_prior})),
@@ -436,5 +569,8 @@ fn fte(
     if let Some(h) = heading_race {
         sj["heading_race"] = h;
     }
-    Ok(((pos, q, unc_rows), sj))
+    if let (Some(r), Some(rf)) = (&refined, refine) {
+        sj["encoder_refinement"] = encoder_summary(input, &trial.trial.cameras, &r.angles, rf);
+    }
+    Ok(((pos, q, unc_rows), sj, refined))
 }
