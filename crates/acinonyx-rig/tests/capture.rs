@@ -40,11 +40,23 @@ fn score(
     method: acinonyx::Method,
     out: &str,
 ) -> (usize, f64, f64) {
+    score_with(dir, trial, pair, method, out, None)
+}
+
+fn score_with(
+    dir: &Path,
+    trial: &str,
+    pair: &str,
+    method: acinonyx::Method,
+    out: &str,
+    refine_encoder: Option<acinonyx::EncoderRefinement>,
+) -> (usize, f64, f64) {
     let span = &summary(dir)["capture"][pair]["span"];
     let opts = acinonyx::ReconstructOptions {
         start: span[0].as_i64(),
         end: span[1].as_i64(),
         method,
+        refine_encoder,
         ..Default::default()
     };
     let t = acinonyx::load_trial(&dir.join(trial), &opts).unwrap();
@@ -212,4 +224,82 @@ fn the_human_run_uses_the_shipped_skeleton() {
     sync_with_mount(&dir, "trial");
     let (_, mpe, _) = score(&dir, "trial", "rotating", acinonyx::Method::Tri, "tri");
     assert!(mpe < 5.0, "rotating pair: MPE {mpe} mm");
+}
+
+/// `--refine-encoder` on the four-camera trial synchronised with a 10 ms latency offset (the angles lag by
+/// θ̇ × 10 ms): the refined angles are closer to the true ones, the MPE is lower than with the logged
+/// angles, and encoder_refined.csv and summary.json's `encoder_refinement` are written.
+#[test]
+fn refining_the_encoder_angles_undoes_a_latency_offset() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().join("sim");
+    let capture = CaptureSettings {
+        no_noise: true,
+        ..Default::default()
+    };
+    run_simulate(&dir, &settings("cheetah-25ms-10m", capture)).unwrap();
+    let sync = SyncSettings {
+        latency_ms: 10.0,
+        ..Default::default()
+    };
+    run_sync(&dir.join("logs"), &dir.join("both"), sync).unwrap();
+    std::fs::copy(
+        dir.join("truth/mount.json"),
+        dir.join("both/encoder/mount.json"),
+    )
+    .unwrap();
+    let (_, mpe_fixed, _) = score(&dir, "both", "both", acinonyx::Method::Fte, "fixed");
+    let (_, mpe_refined, _) = score_with(
+        &dir,
+        "both",
+        "both",
+        acinonyx::Method::Fte,
+        "refined",
+        Some(Default::default()),
+    );
+    assert!(mpe_refined < mpe_fixed, "{mpe_refined} vs {mpe_fixed}");
+    let s = summary(&dir.join("refined"));
+    assert!(
+        s["encoder_refinement"]["cameras"]["cam1"]["rms_change_mrad"]
+            .as_f64()
+            .unwrap()
+            > 0.0
+    );
+    assert!(
+        s["encoder_refinement"]["cameras"]["cam3"].is_null(),
+        "cam3 is static"
+    );
+    // The refined angles against the true ones, per rotating camera.
+    let text = std::fs::read_to_string(dir.join("refined/encoder_refined.csv")).unwrap();
+    for cam in ["cam1", "cam2"] {
+        let truth: std::collections::HashMap<i64, f64> =
+            std::fs::read_to_string(dir.join(format!("truth/encoder/{cam}.csv")))
+                .unwrap()
+                .lines()
+                .skip(1)
+                .map(|l| {
+                    let v: Vec<&str> = l.split(',').collect();
+                    (v[0].parse().unwrap(), v[1].parse().unwrap())
+                })
+                .collect();
+        let (mut logged, mut refined, mut n) = (0.0, 0.0, 0);
+        for l in text
+            .lines()
+            .skip(1)
+            .filter(|l| l.starts_with(&format!("{cam},")))
+        {
+            let v: Vec<&str> = l.split(',').collect();
+            let t = truth[&v[1].parse::<i64>().unwrap()];
+            refined += (v[2].parse::<f64>().unwrap() - t).powi(2);
+            logged += (v[3].parse::<f64>().unwrap() - t).powi(2);
+            n += 1;
+        }
+        assert!(n > 50, "{cam}: {n} rows");
+        println!(
+            "{cam}: angle error RMS {:.2} → {:.2} mrad",
+            (logged / n as f64).sqrt() * 1e3,
+            (refined / n as f64).sqrt() * 1e3
+        );
+        assert!(refined < logged, "{cam}: {refined} vs {logged}");
+    }
 }

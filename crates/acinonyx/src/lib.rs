@@ -38,6 +38,7 @@ pub mod states;
 pub mod trial;
 pub mod uncertainty;
 
+pub use acinonyx_fte::encoder::EncoderRefinement;
 pub use acinonyx_fte::MonocularDepth;
 pub use acinonyx_io::CalibrationUnits;
 pub use arrays::{trial_from_arrays, ArrayCamera, ArrayPose, ArrayTrial, DistortionModel};
