@@ -135,6 +135,13 @@ pub struct TrackerConfig {
     pub swap_after: u32,
     /// `Best`: steps without detection after which a tentative track is dropped.
     pub tentative_steps: u32,
+    /// `Best`: a tentative track acquired with the entry-rate prior (a subject entering from the image's
+    /// side moves towards its centre) takes a box as its confirmation only if the azimuth rate the box
+    /// implies with the acquiring detection is not against the prior's direction by more than this
+    /// (rad/s); a box that is, re-initialises the track on it and the contradicted hypothesis is kept as a
+    /// backup, which the next box restores if it confirms the backup and not the new track. `INFINITY`:
+    /// off (any box in the window confirms).
+    pub counter_rate: f64,
     /// `Best`: estimate the subject with the straight-line filter on u = tan φ ([`LineFilter`]) instead of
     /// the constant-acceleration azimuth states of the EKF (the EKF then only tracks the motor).
     pub line_model: bool,
@@ -189,6 +196,7 @@ impl TrackerConfig {
             max_rate: f64::INFINITY,
             swap_after: u32::MAX,
             tentative_steps: u32::MAX,
+            counter_rate: f64::INFINITY,
             ptos: PtosParams::default(),
             timing_sigma: 0.0,
             timing_sigma_stamped: 0.0,
@@ -229,6 +237,7 @@ impl TrackerConfig {
             max_rate: 4.0,
             swap_after: 2,
             tentative_steps: 15,
+            counter_rate: BEST_COUNTER_RATE,
             line_model: true,
             line_q: BEST_LINE_Q,
             line_sd_acc: BEST_LINE_SD_ACC,
@@ -247,6 +256,12 @@ impl TrackerConfig {
         }
     }
 }
+
+/// `Best`: the largest azimuth rate against an entering subject's prior direction (rad/s) that a
+/// confirming box may imply ([`TrackerConfig::counter_rate`]). A real subject entering the view keeps
+/// its direction; half the entry-rate prior allows for the box noise and the latency's timing error
+/// over one detector period (5 px and 3–6.5 ms give well under 0.1 rad/s).
+pub const BEST_COUNTER_RATE: f64 = 1.0;
 
 /// Closed-loop pole (rad/s, triple) of the `Best` controller.
 pub const BEST_POLE: f64 = 10.0;
@@ -329,6 +344,9 @@ enum Reinit {
     No,
     /// A tentative track was contradicted: the new box is treated as an entering subject.
     Entry,
+    /// A tentative track was contradicted by a box that confirms the backup hypothesis (the track the
+    /// tentative one replaced): restart from the backup and fuse the box.
+    Backup,
     /// A confirmed track was contradicted repeatedly: restart without a rate prior.
     Swap,
 }
@@ -350,6 +368,10 @@ pub struct Tracker {
     started: bool,
     /// Azimuth at capture of the detection that (re-)acquired the track, and the step it was used on.
     first: (f64, u32),
+    /// Direction of the entry-rate prior of the tentative track (±1; 0: acquired without it).
+    entry_sign: f64,
+    /// The tentative hypothesis the current one replaced: (azimuth at capture, step, prior direction).
+    backup: Option<(f64, u32, f64)>,
     rejected: u32,
     missed: u32,
     detections: u32,
@@ -369,6 +391,8 @@ impl Tracker {
             line: LineFilter::new(0.0, 0.0, 1.0, 1.0, 1.0),
             started: false,
             first: (0.0, 0),
+            entry_sign: 0.0,
+            backup: None,
             rejected: 0,
             missed: 0,
             detections: 0,
@@ -447,8 +471,53 @@ impl Tracker {
         };
         let mut reinit = Reinit::No;
         let swap = cfg.mode == ControllerMode::Best && self.rejected + 1 >= cfg.swap_after;
+        // While tentative with a direction prior: a box that implies a rate against it does not confirm.
+        let steps = self.steps;
+        let direction_ok = |p: f64, (phi0, step0): (f64, u32), sign: f64| -> bool {
+            if !(tentative && use_line && sign != 0.0) {
+                return true;
+            }
+            let elapsed = steps.wrapping_sub(step0) as f64 * cfg.ekf.dt;
+            if elapsed <= 0.0 {
+                return true;
+            }
+            let phi = theta_cap - atan(p / f);
+            (phi - phi0) / elapsed * sign >= -cfg.counter_rate
+        };
+        let (first, entry_sign) = (self.first, self.entry_sign);
+        let backup = self
+            .backup
+            .map(|(phi0, step0, sign)| (self.window((phi0, step0), theta_cap), phi0, step0, sign));
+        let fits_backup = |b: &[f64]| -> Option<f64> {
+            let ((pred, g), phi0, step0, sign) = backup?;
+            associate(b, cfg.association, Some(pred), g.min(cfg.confirm_gate_px))
+                .filter(|&p| direction_ok(p, (phi0, step0), sign))
+        };
+        // The azimuth error of a box against a tentative hypothesis moving at its prior rate.
+        let miss_of = |p: f64, (phi0, step0): (f64, u32), sign: f64| -> f64 {
+            let elapsed = steps.wrapping_sub(step0) as f64 * cfg.ekf.dt;
+            libm::fabs(theta_cap - atan(p / f) - (phi0 + sign * cfg.entry_rate * elapsed))
+        };
         let selected = input.boxes.and_then(|b| {
-            associate(b, cfg.association, predicted, gate).or_else(|| {
+            let own = associate(b, cfg.association, predicted, gate)
+                .filter(|&p| direction_ok(p, first, entry_sign));
+            if tentative && use_line {
+                if let Some(p) = fits_backup(b) {
+                    // The backup explains the box, and the current hypothesis does not, or worse.
+                    let better = match (own, backup) {
+                        (None, _) => true,
+                        (Some(q), Some((_, phi0, step0, sign))) => {
+                            miss_of(p, (phi0, step0), sign) < miss_of(q, first, entry_sign)
+                        }
+                        _ => false,
+                    };
+                    if better {
+                        reinit = Reinit::Backup;
+                        return Some(p);
+                    }
+                }
+            }
+            own.or_else(|| {
                 if b.is_empty() || cfg.mode != ControllerMode::Best {
                     return None;
                 }
@@ -602,7 +671,28 @@ impl Tracker {
             // (Re-)acquire on the first detection and after a long gap (e.g. after a lone false positive).
             let acquire =
                 !self.started || reinit != Reinit::No || self.missed > 2 * self.cfg.lost_steps;
+            if reinit == Reinit::Backup {
+                if let Some(b) = self.backup.take() {
+                    // Back to the hypothesis the tentative track replaced, with this box as its second
+                    // detection.
+                    self.restart_from_backup(b, theta_enc, lag);
+                    let rel = (self.ekf.x[PHI_D] - theta_dot) * timing_sigma;
+                    self.ekf.predict();
+                    self.line.predict(self.cfg.ekf.dt, self.cfg.line_q);
+                    self.line
+                        .update_delayed(phi_cap, lag, self.cfg.r_azimuth + rel * rel);
+                    self.ekf.update_encoder(theta_enc);
+                    self.sync_line();
+                    self.missed = 0;
+                    return UpdateKind::Detection;
+                }
+            }
             if acquire {
+                // The contradicted tentative hypothesis stays as a backup; any other acquisition drops it.
+                self.backup = (reinit == Reinit::Entry
+                    && self.started
+                    && self.cfg.counter_rate.is_finite())
+                    .then_some((self.first.0, self.first.1, self.entry_sign));
                 // A confirmed track lost for a while keeps its rate (bounded); a new one gets the prior.
                 let lost_confirmed = self.started
                     && reinit == Reinit::No
@@ -633,6 +723,11 @@ impl Tracker {
                 // over the lag so that the covariance carries the rate uncertainty into u(now).
                 self.line = LineFilter::new(phi_cap, rate, sd_phi, sd_rate, sd_acc);
                 self.first = (phi_cap, self.steps);
+                self.entry_sign = if rate != 0.0 && !lost_confirmed && reinit != Reinit::Swap {
+                    libm::copysign(1.0, rate)
+                } else {
+                    0.0
+                };
                 self.line.predict(lag, 0.0);
             }
             self.ekf.predict();
@@ -670,6 +765,28 @@ impl Tracker {
         }
         self.missed = self.missed.saturating_add(1);
         UpdateKind::EncoderOnly
+    }
+
+    /// Re-initialise the tentative track on the backup hypothesis `(φ at capture, step, direction)`: the
+    /// filter as its acquisition left it, propagated to this step (before this step's own prediction).
+    fn restart_from_backup(&mut self, (phi0, step0, sign): (f64, u32, f64), theta_enc: f64, lag: f64) {
+        let rate = self.cfg.entry_rate * sign;
+        let elapsed = self.steps.wrapping_sub(step0) as f64 * self.cfg.ekf.dt;
+        self.ekf = Ekf::new(self.cfg.ekf);
+        self.ekf.x = [0.0; 6];
+        self.ekf.x[THETA] = theta_enc;
+        let (sd_phi, sd_rate, sd_acc) = self.line_sd();
+        self.line = LineFilter::new(phi0, rate, sd_phi, sd_rate, sd_acc);
+        self.line.predict(lag, 0.0);
+        if elapsed > self.cfg.ekf.dt {
+            self.line
+                .predict(elapsed - self.cfg.ekf.dt, self.cfg.line_q);
+        }
+        self.first = (phi0, step0);
+        self.entry_sign = sign;
+        // The backup's acquiring detection; this step's box makes the second.
+        self.detections = 1;
+        self.started = true;
     }
 
     /// Initial standard deviations of the line filter: azimuth, rate, ü.
