@@ -689,10 +689,9 @@ impl Tracker {
             }
             if acquire {
                 // The contradicted tentative hypothesis stays as a backup; any other acquisition drops it.
-                self.backup = (reinit == Reinit::Entry
-                    && self.started
-                    && self.cfg.counter_rate.is_finite())
-                    .then_some((self.first.0, self.first.1, self.entry_sign));
+                self.backup =
+                    (reinit == Reinit::Entry && self.started && self.cfg.counter_rate.is_finite())
+                        .then_some((self.first.0, self.first.1, self.entry_sign));
                 // A confirmed track lost for a while keeps its rate (bounded); a new one gets the prior.
                 let lost_confirmed = self.started
                     && reinit == Reinit::No
@@ -769,7 +768,12 @@ impl Tracker {
 
     /// Re-initialise the tentative track on the backup hypothesis `(φ at capture, step, direction)`: the
     /// filter as its acquisition left it, propagated to this step (before this step's own prediction).
-    fn restart_from_backup(&mut self, (phi0, step0, sign): (f64, u32, f64), theta_enc: f64, lag: f64) {
+    fn restart_from_backup(
+        &mut self,
+        (phi0, step0, sign): (f64, u32, f64),
+        theta_enc: f64,
+        lag: f64,
+    ) {
         let rate = self.cfg.entry_rate * sign;
         let elapsed = self.steps.wrapping_sub(step0) as f64 * self.cfg.ekf.dt;
         self.ekf = Ekf::new(self.cfg.ekf);
@@ -936,6 +940,42 @@ mod tests {
             t.ekf.x[PHI] < -0.1,
             "re-initialised on the new box: {}",
             t.ekf.x[PHI]
+        );
+    }
+
+    /// A subject entering from the left (first box +200 px, prior: moving right at the entry rate), then a
+    /// false positive far right that contradicts the tentative track (the track restarts on it, moving
+    /// left), then the subject where the first hypothesis puts it: the backup is restored and confirmed,
+    /// moving right. Without the backup (`counter_rate` = ∞) the false positive's track takes the box.
+    #[test]
+    fn a_false_positive_after_the_first_detection_does_not_steal_the_track() {
+        let run = |counter_rate: f64| {
+            let mut cfg = TrackerConfig::best(948.8, 0.0, 19.5);
+            cfg.counter_rate = counter_rate;
+            let mut t = Tracker::new(cfg);
+            t.step(input(0.0, Some(&[200.0])));
+            for _ in 0..4 {
+                t.step(input(0.0, None));
+            }
+            assert_eq!(t.step(input(0.0, Some(&[-600.0]))).selected, Some(-600.0));
+            assert!(t.ekf.x[PHI_D] < 0.0, "restarted on the false positive");
+            for _ in 0..4 {
+                t.step(input(0.0, None));
+            }
+            // Where the first detection, moving at the entry rate, is 0.2 s later.
+            let phi = -libm::atan(200.0 / 948.8) + 2.0 * 0.2;
+            let out = t.step(input(0.0, Some(&[-948.8 * libm::tan(phi)])));
+            assert_eq!(out.update, UpdateKind::Detection);
+            (t.ekf.x[PHI], t.ekf.x[PHI_D], t.detections)
+        };
+        let (phi, rate, detections) = run(BEST_COUNTER_RATE);
+        assert!(rate > 1.0, "moving right again: {rate}");
+        assert!((phi - 0.19).abs() < 0.05, "{phi}");
+        assert!(detections >= 2, "confirmed: {detections}");
+        let (_, rate, _) = run(f64::INFINITY);
+        assert!(
+            rate < 0.0,
+            "the false positive's track took the box: {rate}"
         );
     }
 
