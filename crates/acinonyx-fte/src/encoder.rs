@@ -241,6 +241,9 @@ impl CostFunction for TurningFrameMeasurements {
     }
 }
 
+/// Per camera of an input: its encoder angle at each frame (`None` for a fixed camera).
+pub type EncoderAngles = Vec<Option<Vec<f64>>>;
+
 /// The input with the turning cameras' per-frame extrinsics rebuilt from `angles` (per camera, per input
 /// frame; `None` keeps the camera's poses), and their [`Turning::angles`] replaced.
 pub fn with_encoder_angles(
@@ -278,7 +281,7 @@ pub fn with_encoder_angles(
 pub fn encoder_angles(
     problem: &acinonyx_solver::Problem,
     blocks: &crate::EncoderBlocks,
-) -> Vec<Option<Vec<f64>>> {
+) -> EncoderAngles {
     blocks
         .iter()
         .map(|b| {
@@ -294,7 +297,7 @@ pub fn reconstruct_refining_encoders(
     input: &crate::Input,
     opts: &crate::Options,
     refine: &EncoderRefinement,
-) -> Result<(crate::Solution, Vec<Option<Vec<f64>>>), crate::FteError> {
+) -> Result<(crate::Solution, EncoderAngles), crate::FteError> {
     let t0 = std::time::Instant::now();
     let (q0, init_summary) = crate::initialise(input, opts)?;
     let init_seconds = t0.elapsed().as_secs_f64();

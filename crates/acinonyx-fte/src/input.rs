@@ -161,10 +161,10 @@ impl Input {
             .into_iter()
             .map(|t| {
                 t.map(|(first, mut t): (i64, crate::encoder::Turning)| {
-                    let pick = |v: &[f64]| -> Vec<f64> {
-                        frames.iter().map(|&f| v[(f - first) as usize]).collect()
-                    };
-                    t.angles = pick(&t.angles);
+                    t.angles = frames
+                        .iter()
+                        .map(|&f| t.angles[(f - first) as usize])
+                        .collect();
                     t.logged = frames
                         .iter()
                         .map(|&f| t.logged[(f - first) as usize])

@@ -245,11 +245,11 @@ fn refining_the_encoder_angles_undoes_a_sync_error() {
     let mut logged = vec![vec![0.0; N]; 2];
     for (c, l) in logged.iter_mut().enumerate() {
         let mut csv = String::from("frame,angle_rad\n");
-        for n in 0..N {
+        for (n, ln) in l.iter_mut().enumerate() {
             // θ̇ (rad per frame) × the stamp's error (frames).
             let rate = (theta_at(n as f64 + h) - theta_at(n as f64 - h)) / (2.0 * h);
-            l[n] = theta(n) + rate * sync.sample(&mut rng) * FPS;
-            csv.push_str(&format!("{n},{:.15}\n", l[n]));
+            *ln = theta(n) + rate * sync.sample(&mut rng) * FPS;
+            csv.push_str(&format!("{n},{:.15}\n", *ln));
         }
         write(&dir, &format!("encoder/cam{}.csv", c + 1), &csv);
     }
