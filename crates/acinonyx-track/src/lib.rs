@@ -27,7 +27,8 @@
 //!   u = tan φ ([`line::LineFilter`], exact for a constant-velocity pass, bearing-only) fed with each
 //!   detection as an absolute azimuth at capture time (encoder history, latency + message age). The
 //!   camera slews from the first detection using an inward motion prior, tentative tracks are confirmed
-//!   or dropped (false positives), and a proximate-time-optimal law tracks φ̂ with rate and acceleration
+//!   or dropped (false positives; a tentative hypothesis a box replaced is kept as a backup and restored
+//!   when the next box fits it better), and a proximate-time-optimal law tracks φ̂ with rate and acceleration
 //!   feed-forward, braking in time for the ±60° travel limit.
 //!
 //! The dropout pseudo-observation exists in two readings ([`PseudoObs`]): the firmware's (φ observed equal
