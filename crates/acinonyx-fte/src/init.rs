@@ -109,10 +109,10 @@ pub fn initialise(
     }
 }
 
-/// The starts a caller may solve the full problem from, best first: with one camera and
+/// The starts a caller may solve the full problem from, [`initialise`]'s first: with one camera and
 /// [`Options::monocular_headings`], one per start of the monocular initialisation's rigid-trunk fit
-/// (the image motion's heading, its mirror image, and the headings around the line of sight), ordered
-/// by that fit's objective; otherwise only [`initialise`]'s.
+/// (the image motion's path and its mirror image, then the paths at the depths of the headings around
+/// the line of sight, each group ordered by that fit's objective); otherwise only [`initialise`]'s.
 pub fn initial_candidates(input: &Input, opts: &Options) -> Result<Vec<Vec<Vec<f64>>>, FteError> {
     if input.cameras.len() == 1 && opts.monocular_headings {
         input.validate()?;

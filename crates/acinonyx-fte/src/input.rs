@@ -43,9 +43,9 @@ pub struct Options {
     pub monocular_depth: MonocularDepth,
     /// Monocular initialisation: also start the rigid-trunk fit from the headings towards, away from,
     /// across and oblique to the line of sight (not only from the path's own heading and its mirror
-    /// image). [`initialise`](crate::initialise) keeps the lowest rigid-fit objective;
-    /// [`initial_candidates`](crate::initial_candidates) returns every start, for a caller that
-    /// races them on the full problem.
+    /// image). [`initialise`](crate::initialise) is not changed by it;
+    /// [`initial_candidates`](crate::initial_candidates) returns every start, the initialisation's
+    /// first, for a caller that races them on the full problem.
     pub monocular_headings: bool,
     /// The ground term of monocular reconstructions ([`problem::GroundContact`](crate::problem::GroundContact)
     /// on the ground plane `Input::ground_z`): `(σ_below, σ_above)` in m, `None`: off.

@@ -144,9 +144,10 @@ pub(crate) fn monocular_init(
 /// frame.
 pub(crate) type MonocularStart = (f64, Vec<Vec<f64>>);
 
-/// Every start of [`monocular_init`]'s step 2, best first. With [`Options::monocular_headings`] these
-/// include the paths at the depths of eight headings around the line of sight, for a caller that
-/// solves the full problem from several of them.
+/// Every start of [`monocular_init`]'s step 2: the path's own (the image motion's and its mirror
+/// image), best first, then with [`Options::monocular_headings`] the paths at the depths of eight
+/// headings around the line of sight, best first, for a caller that solves the full problem from
+/// several of them. The first is the initialisation's.
 pub(crate) fn monocular_starts(
     input: &Input,
     opts: &Options,
@@ -285,6 +286,8 @@ pub(crate) fn monocular_starts(
             .collect();
         starts.push((h1, mirrored));
     }
+    // The path's own starts (and the initialisation's choice among them) come first.
+    let n_own = starts.len();
     if opts.monocular_headings {
         // Headings the path's own fixed point may have missed: towards, away from and across the
         // line of sight and the four obliques between, each with the path its foreshortening gives
@@ -330,7 +333,12 @@ pub(crate) fn monocular_starts(
             (cost, q)
         })
         .collect();
+    // Each group by objective (a stable sort keeps the first of equal objectives first): the best of
+    // the path's own starts is the initialisation's whatever `monocular_headings` says.
+    let mut more = out.split_off(n_own);
     out.sort_by(|a, b| a.0.total_cmp(&b.0));
+    more.sort_by(|a, b| a.0.total_cmp(&b.0));
+    out.append(&mut more);
     Ok(out)
 }
 

@@ -151,7 +151,7 @@ fn monocular_candidates_start_with_the_initialisation_and_spread_in_depth() {
     let one = acinonyx_fte::initial_candidates(&input, &plain).unwrap();
     let (q0, _) = acinonyx_fte::initialise(&input, &plain).unwrap();
     assert_eq!(one, vec![q0.clone()]);
-    // With it: the best rigid-trunk start first (the same as the initialisation with the switch), and
+    // With it: the initialisation's start first (the switch does not change the initialisation), and
     // paths at the depths the trunk's foreshortening gives for headings around the line of sight: the
     // middle frame's trunk marker at distances from the camera that differ by more than 20 %.
     let opts = Options {
@@ -160,7 +160,8 @@ fn monocular_candidates_start_with_the_initialisation_and_spread_in_depth() {
     };
     let many = acinonyx_fte::initial_candidates(&input, &opts).unwrap();
     assert!(many.len() >= 6, "{} starts", many.len());
-    assert_eq!(many[0], acinonyx_fte::initialise(&input, &opts).unwrap().0);
+    assert_eq!(many[0], q0, "the initialisation's start first");
+    assert_eq!(acinonyx_fte::initialise(&input, &opts).unwrap().0, q0);
     let sk = &input.skeleton;
     let trunk = sk.marker_index("spine").unwrap();
     let mid = input.frames.len() / 2;

@@ -408,8 +408,9 @@ fn fte(
     }
     add_priors(&mut fp)?;
     let mut heading_race = None;
-    // With raced starts: the initialisation's own start, solved to convergence too when another start
-    // won the race, so that the kept solution's objective is never above the single start's.
+    // With raced starts: the initialisation's own start, solved to convergence from scratch too when
+    // another start won the race, so that the kept solution's objective is never above the single
+    // start's (and is the single start's solution, bit for bit, when that is kept).
     let mut fallback: Option<FteProblem> = None;
     if candidates.len() > 1 {
         // Each start solved for a few iterations of the full problem; the lowest objective goes on
@@ -436,14 +437,12 @@ fn fte(
             raced.push(fc);
         }
         let chosen = (1..costs.len()).fold(0, |b, i| if costs[i] < costs[b] { i } else { b });
-        let mut raced = raced.into_iter();
-        let first = raced.next().expect("several candidates");
-        fp = if chosen == 0 {
-            first
-        } else {
-            fallback = Some(first);
-            raced.nth(chosen - 1).expect("the chosen start")
-        };
+        // The initialisation's own start is solved afresh (as without the race): alone when it won,
+        // beside the winner otherwise.
+        if chosen != 0 {
+            let winner = raced.swap_remove(chosen);
+            fallback = Some(std::mem::replace(&mut fp, winner));
+        }
         heading_race = Some(json!({
             "starts": candidates.len(),
             "chosen": chosen,
@@ -466,7 +465,11 @@ fn fte(
         if let Some(h) = heading_race.as_mut() {
             h["first_start_final_cost"] = json!(s0.final_cost);
             h["chosen_final_cost"] = json!(s.final_cost);
-            h["kept"] = if kept_first { json!(0) } else { h["chosen"].clone() };
+            h["kept"] = if kept_first {
+                json!(0)
+            } else {
+                h["chosen"].clone()
+            };
         }
         if kept_first {
             fp = f0;
