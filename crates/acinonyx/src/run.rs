@@ -461,7 +461,9 @@ fn fte(
     });
     if let Some(mut f0) = fallback {
         let s0 = f0.problem.solve(&options.solver);
-        let kept_first = s0.final_cost.is_finite() && !(s.final_cost < s0.final_cost);
+        // Kept unless the winner is strictly lower (a non-finite winner never is).
+        let kept_first = !s.final_cost.is_finite()
+            || (s0.final_cost.is_finite() && s0.final_cost <= s.final_cost);
         if let Some(h) = heading_race.as_mut() {
             h["first_start_final_cost"] = json!(s0.final_cost);
             h["chosen_final_cost"] = json!(s.final_cost);
