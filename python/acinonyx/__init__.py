@@ -81,6 +81,9 @@ def reconstruct(
     physics_iterations: Optional[int] = None,
     track: Optional[int] = None,
     calibration_units: str = "mm",
+    refine_encoder: bool = False,
+    encoder_sd_mrad: Optional[float] = None,
+    encoder_accel_sd: Optional[float] = None,
     progress: Optional[Progress] = None,
 ) -> Reconstruction:
     """Reconstruct a trial folder, as ``acinonyx reconstruct TRIAL`` does.
@@ -124,6 +127,9 @@ def reconstruct(
         track: the track of SLEAP analysis files to read (default 0, the first).
         calibration_units: the unit of a calibration.toml's translations: ``"mm"`` (Anipose, the
             default) or ``"m"`` (Pose2Sim).
+        refine_encoder: rotating cameras (encoder/<camera>.csv): each frame's encoder angle becomes
+            an unknown, tied to the logged angle (σ ``encoder_sd_mrad``, mrad) and smoothed by a
+            constant-acceleration model (σ ``encoder_accel_sd``, rad/s²); defaults as the command's.
         progress: called as ``progress(iteration, max_iterations, cost)`` after every solver iteration
             (with the GIL held); an exception it raises is raised when the solve returns.
 
@@ -154,6 +160,9 @@ def reconstruct(
         physics_iterations=physics_iterations,
         track=track,
         calibration_units=calibration_units,
+        refine_encoder=refine_encoder,
+        encoder_sd_mrad=encoder_sd_mrad,
+        encoder_accel_sd=encoder_accel_sd,
     )
     return _native.reconstruct(os.fspath(trial_dir), options, progress)
 

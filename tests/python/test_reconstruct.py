@@ -211,3 +211,11 @@ def test_mono_headings_keyword(demo):
     assert "heading_race" not in single.summary
     with pytest.raises(acinonyx.AcinonyxError, match="mono_headings"):
         acinonyx.reconstruct(demo / "trial", cameras=["cam1"], mono_headings="yes")
+
+
+def test_refine_encoder_keywords_reach_the_solver(demo):
+    """`refine_encoder` and its σ's are the command's options: their errors are the command's."""
+    with pytest.raises(acinonyx.AcinonyxError, match="--encoder-sd-mrad"):
+        acinonyx.reconstruct(demo / "trial", refine_encoder=True, encoder_sd_mrad=-1.0)
+    with pytest.raises(acinonyx.AcinonyxError, match="refine-encoder"):
+        acinonyx.reconstruct(demo / "trial", refine_encoder=True)  # the demo's cameras do not turn

@@ -35,12 +35,17 @@ pub const OPTION_NAMES: &[&str] = &[
     "contacts",
     "ground_height",
     "physics_iterations",
+    "refine_encoder",
+    "encoder_sd_mrad",
+    "encoder_accel_sd",
 ];
 
 /// The library's options from a dict of keyword arguments; `None` values keep the CLI's defaults. Values
 /// are validated by the facade (`ReconstructOptions::validate`), with the CLI's messages.
 pub fn options_from_dict(d: &Bound<'_, PyDict>) -> PyResult<ReconstructOptions> {
     let mut o = ReconstructOptions::default();
+    let mut encoder = acinonyx::EncoderRefinement::default();
+    let mut refine_encoder = false;
     for (k, v) in d.iter() {
         let key: String = k.extract()?;
         if v.is_none() {
@@ -117,6 +122,9 @@ pub fn options_from_dict(d: &Bound<'_, PyDict>) -> PyResult<ReconstructOptions> 
             }
             "contacts" => o.contacts = Some(get!(PathBuf, "a contact JSON path")),
             "ground_height" => o.ground_height = Some(get!(f64, "a height (m)")),
+            "refine_encoder" => refine_encoder = get!(bool, "True or False"),
+            "encoder_sd_mrad" => encoder.sd_rad = get!(f64, "a σ in mrad") * 1e-3,
+            "encoder_accel_sd" => encoder.accel_sd = get!(f64, "a σ in rad/s²"),
             "physics_iterations" => {
                 o.physics_iterations = Some(get!(usize, "a number of iterations ≥ 1"))
             }
@@ -128,6 +136,7 @@ pub fn options_from_dict(d: &Bound<'_, PyDict>) -> PyResult<ReconstructOptions> 
             }
         }
     }
+    o.refine_encoder = refine_encoder.then_some(encoder);
     o.validate().map_err(error)?;
     Ok(o)
 }
