@@ -8,11 +8,17 @@
 # without a sanitizer (`cargo fuzz build -s none`), so neither nightly nor cargo-fuzz is needed; the
 # release profile of fuzz/Cargo.toml keeps debug assertions and overflow checks on.
 #
-# Usage: fuzz/run.sh [SECONDS] [DATA]      e.g. fuzz/run.sh 3600 for a long run
+# Usage: fuzz/run.sh [SECONDS] [DATA]      e.g. fuzz/run.sh 3600 for a long run (DATA relative to the
+# current folder)
 set -euo pipefail
-cd "$(dirname "$0")"
 secs="${1:-6}"
-data="${2:-../../shared/data}"
+# DATA is resolved from the caller's folder (before the cd below); the default from this script's.
+data=""
+if [ -n "${2:-}" ]; then
+  data="$(cd "$2" 2>/dev/null && pwd || echo "$2")"
+fi
+cd "$(dirname "$0")"
+data="${data:-../../shared/data}"
 triple="$(rustc -vV | sed -n 's/^host: //p')"
 targets=(dlc_csv dlc_h5 points_csv kinetic_csv scene_json metadata_json skeleton_toml skeleton_json prior_file states_csv anipose_toml)
 
