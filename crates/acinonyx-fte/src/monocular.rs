@@ -136,7 +136,12 @@ pub(crate) fn monocular_init(
     zp: &ZeroPose,
     t: &[f64],
 ) -> Result<Vec<Vec<f64>>, FteError> {
-    let mut starts = monocular_starts(input, opts, zp, t)?;
+    // The path's own starts only: the first of them is the initialisation whatever the switch says.
+    let own = Options {
+        monocular_headings: false,
+        ..opts.clone()
+    };
+    let mut starts = monocular_starts(input, &own, zp, t)?;
     Ok(starts.swap_remove(0).1)
 }
 
