@@ -55,6 +55,14 @@ def _prior_path(prior: Union[PathLike, Prior, None]) -> Optional[PathLike]:
     return prior
 
 
+def _solve_options(*, prior: Union[PathLike, Prior, None], ground_sigma: Any, **given: Any) -> Dict[str, Any]:
+    """The keyword arguments of a solve as the native module takes them (a saved Prior as its path, the
+    ground σ's as two floats)."""
+    given["prior"] = _prior_path(prior)
+    given["ground_sigma"] = None if ground_sigma is None else (float(ground_sigma[0]), float(ground_sigma[1]))
+    return given
+
+
 def reconstruct(
     trial_dir: PathLike,
     *,
@@ -136,12 +144,12 @@ def reconstruct(
     Raises:
         AcinonyxError: bad files or arguments, or a solve that could not run.
     """
-    options = dict(
+    options = _solve_options(
         start=start,
         end=end,
         cameras=cameras,
         method=method,
-        prior=_prior_path(prior),
+        prior=prior,
         skeleton=skeleton,
         animal=animal,
         fps=fps,
@@ -154,7 +162,7 @@ def reconstruct(
         init_states=init_states,
         mono_depth=mono_depth,
         mono_headings=mono_headings,
-        ground_sigma=None if ground_sigma is None else (float(ground_sigma[0]), float(ground_sigma[1])),
+        ground_sigma=ground_sigma,
         contacts=contacts,
         ground_height=ground_height,
         physics_iterations=physics_iterations,
@@ -301,11 +309,11 @@ def reconstruct_arrays(
             lik = np.asarray(likelihood, dtype=np.float64)
         except (TypeError, ValueError) as e:
             raise AcinonyxError(f"likelihood: expected a float array cameras × frames × markers ({e})") from None
-    options = dict(
+    options = _solve_options(
         start=start,
         end=end,
         method=method,
-        prior=_prior_path(prior),
+        prior=prior,
         skeleton=skeleton,
         animal=animal,
         likelihood=likelihood_threshold,
@@ -317,7 +325,7 @@ def reconstruct_arrays(
         init_states=init_states,
         mono_depth=mono_depth,
         mono_headings=mono_headings,
-        ground_sigma=None if ground_sigma is None else (float(ground_sigma[0]), float(ground_sigma[1])),
+        ground_sigma=ground_sigma,
         contacts=contacts,
         ground_height=ground_height,
         physics_iterations=physics_iterations,
