@@ -359,7 +359,7 @@ fn fte(
             );
         }
     }
-    // With --mono-headings, every start of the monocular initialisation (best first).
+    // With --mono-headings, every start of the monocular initialisation (its own start first).
     let mut candidates = vec![];
     let (q0, init_summary) = match &opts.init_states {
         Some(p) => (
