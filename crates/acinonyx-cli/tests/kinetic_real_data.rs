@@ -9,10 +9,10 @@
 //!   agrees with calibration_recovered.json within 1e−3 px RMS;
 //! * Newton's second law of the whole body in the outputs (com.csv, grf.csv; checked independently of
 //!   the solver): RMS ≤ 0.15 body weights;
-//! * a sane vertical force: every foot's peak Fz within 0.5–5.1 BW (measured 1.13–5.01: most feet reach the
+//! * a sane vertical force: every foot's peak Fz within 0.5–5.1 BW (measured 1.38–5.01: most feet reach the
 //!   5 BW limit, which is a penalty; the publication's kinetic stage peaks at 1.2–3.0 BW).
 //!
-//! With `ACINONYX_KINETIC_TRIALS=all` the test fails on 2009_09_11__shiraz__trial01 (Newton RMS 0.41 BW;
+//! With `ACINONYX_KINETIC_TRIALS=all` the test fails on 2009_09_11__shiraz__trial01 (Newton RMS 0.55 BW;
 //! BENCHMARKS.md), a known problem, not a regression.
 //!
 //! Printed per trial (BENCHMARKS.md): wall time, MPJPE against the publication's kinematic positions,
@@ -191,7 +191,7 @@ fn force_plate_trials_convert_and_their_physics_obeys_newton_with_sane_forces() 
                 k.iter().sum::<f64>() / fps,
                 g.iter().sum::<f64>() / fps
             ));
-            // Measured on the five trials: 1.13–5.01 BW (the limit is 5 BW, a penalty).
+            // Measured on the five trials: 1.38–5.01 BW (the limit is 5 BW, a penalty).
             if !(0.5..=5.1).contains(&p) {
                 failures.push(format!("{name}: {foot} peak Fz {p} BW outside 0.5–5.1"));
             }

@@ -175,19 +175,21 @@ impl CostFunction for SmoothnessBlock {
     }
 }
 
-/// One-sided quadratic penalty `weight·max(0, g)` of a constraint value g (violated when positive),
-/// and its slope.
-#[inline]
-fn hinge(g: f64, weight: f64) -> (f64, f64) {
-    if g > 0.0 {
-        (weight * g, weight)
-    } else {
-        (0.0, 0.0)
-    }
+// The stance inequalities below are written with a slack: an inequality lo ≤ g(x) ≤ hi becomes the
+// residual weight·(g(x) − s) with s its own parameter block, bounded to [lo, hi]. Minimised over s this is
+// weight·dist(g, [lo, hi]), the one-sided quadratic penalty; but the residual is smooth in (x, s) and the
+// kink of the penalty is left to the solver's bounds (its active set), so the Gauss–Newton model stays
+// exact across the boundary. See `slack_start` for the slack's starting value.
+
+/// The slack's starting value for a constraint value g: g clamped to [lo, hi] (where the residual, and so
+/// the penalty, starts at weight·dist(g, [lo, hi])).
+pub fn slack_start(g: f64, lo: f64, hi: f64) -> f64 {
+    g.clamp(lo, hi)
 }
 
-/// In stance: the foot within `band` of the ground, |z − ground| ≤ band, as the penalty
-/// `weight·max(0, |z − ground| − band)`. Parameter block: the frame's coordinates.
+/// In stance: the foot within a band of the ground, |z − ground| ≤ band, as the residual
+/// `weight·(z − ground − s)` with the slack s ∈ [−band, band]. Parameter blocks: the frame's coordinates
+/// and the slack (1).
 pub struct FootBandBlock {
     /// The dynamics (its feet).
     pub dynamics: Arc<Dynamics>,
@@ -195,10 +197,16 @@ pub struct FootBandBlock {
     pub foot: usize,
     /// Ground height (world z, m).
     pub ground: f64,
-    /// Half-width of the band (m; the paper 0.10, force-plate trials 0.03).
-    pub band: f64,
     /// Penalty weight (per metre of violation).
     pub weight: f64,
+}
+
+impl FootBandBlock {
+    /// The constraint value z − ground at coordinates q.
+    pub fn height(&self, q: &[f64]) -> Option<f64> {
+        let feet = self.dynamics.feet(q, &vec![0.0; q.len()]).ok()?;
+        Some(feet[self.foot].position[2] - self.ground)
+    }
 }
 
 impl CostFunction for FootBandBlock {
@@ -212,22 +220,21 @@ impl CostFunction for FootBandBlock {
             return false;
         };
         let f = &feet[self.foot];
-        let h = f.position[2] - self.ground;
-        let (v, slope) = hinge(h.abs() - self.band, self.weight);
-        r[0] = v;
+        r[0] = self.weight * (f.position[2] - self.ground - params[1][0]);
         if let Some(j) = jac {
-            let sign = if h >= 0.0 { 1.0 } else { -1.0 };
             for c in 0..p {
-                j[0][c] = slope * sign * f.jacobian[2 * p + c];
+                j[0][c] = self.weight * f.jacobian[2 * p + c];
             }
+            j[1][0] = -self.weight;
         }
         r[0].is_finite()
     }
 }
 
-/// In stance: no slip, the foot's horizontal speed (L∞, as the paper's γ ≥ D_i·v_xy) at most `max_speed`,
-/// as the penalties `weight·max(0, |v_x| − max)`, `weight·max(0, |v_y| − max)` with v = J_foot(q_n) q̇_n,
-/// q̇_n = (q_{n+1} − q_{n−1})·fps/2. Parameter blocks: frames n−1, n, n+1.
+/// In stance: no slip, the foot's horizontal speed (L∞, as the paper's γ ≥ D_i·v_xy) at most a limit,
+/// as the residuals `weight·(v_x − s_x)`, `weight·(v_y − s_y)` with v = J_foot(q_n) q̇_n,
+/// q̇_n = (q_{n+1} − q_{n−1})·fps/2, and the slacks s ∈ [−max, max]². Parameter blocks: frames n−1, n,
+/// n+1 and the slacks (2).
 pub struct NoSlipBlock {
     /// The dynamics (its feet).
     pub dynamics: Arc<Dynamics>,
@@ -235,10 +242,18 @@ pub struct NoSlipBlock {
     pub foot: usize,
     /// Frame rate (Hz).
     pub fps: f64,
-    /// Largest horizontal speed (m/s; the paper 1).
-    pub max_speed: f64,
     /// Penalty weight (per m/s of violation).
     pub weight: f64,
+}
+
+impl NoSlipBlock {
+    /// The constraint values (v_x, v_y) at frames n−1, n, n+1.
+    pub fn velocity(&self, q: [&[f64]; 3]) -> Option<[f64; 2]> {
+        let h = 0.5 * self.fps;
+        let dq: Vec<f64> = (0..q[1].len()).map(|i| h * (q[2][i] - q[0][i])).collect();
+        let feet = self.dynamics.feet(q[1], &dq).ok()?;
+        Some([feet[self.foot].velocity[0], feet[self.foot].velocity[1]])
+    }
 }
 
 impl CostFunction for NoSlipBlock {
@@ -260,29 +275,27 @@ impl CostFunction for NoSlipBlock {
                 b.fill(0.0);
             }
         }
+        let w = self.weight;
         for a in 0..2 {
-            let v = f.velocity[a];
-            let (val, slope) = hinge(v.abs() - self.max_speed, self.weight);
-            r[a] = val;
+            r[a] = w * (f.velocity[a] - params[3][a]);
             if let Some(j) = jac.as_deref_mut() {
-                let s = slope * if v >= 0.0 { 1.0 } else { -1.0 };
                 for c in 0..p {
                     let jv = f.jacobian[a * p + c];
-                    j[0][a * p + c] = -s * h * jv;
-                    j[1][a * p + c] = s * f.dvelocity_dq[a * p + c];
-                    j[2][a * p + c] = s * h * jv;
+                    j[0][a * p + c] = -w * h * jv;
+                    j[1][a * p + c] = w * f.dvelocity_dq[a * p + c];
+                    j[2][a * p + c] = w * h * jv;
                 }
+                j[3][a * 2 + a] = -w;
             }
         }
         r.iter().all(|v| v.is_finite())
     }
 }
 
-/// The vertical limit Fz ≤ `max` body weights of one foot at one frame, Fz = Σ λ_i, as the penalty
-/// `weight·max(0, Σλ − max)`. Parameter block: the foot's edge coefficients.
+/// The vertical limit Fz ≤ max body weights of one foot at one frame, Fz = Σ λ_i, as the residual
+/// `weight·(Σλ − s)` with the slack s ∈ [0, max]. Parameter blocks: the foot's edge coefficients and the
+/// slack (1).
 pub struct GrfLimitBlock {
-    /// Largest vertical force (body weights; the paper 5, force-plate trials 3).
-    pub max: f64,
     /// Penalty weight (per body weight of violation).
     pub weight: f64,
 }
@@ -293,10 +306,10 @@ impl CostFunction for GrfLimitBlock {
     }
     fn evaluate(&self, params: &[&[f64]], r: &mut [f64], jac: Option<&mut [Vec<f64>]>) -> bool {
         let fz: f64 = params[0].iter().sum();
-        let (v, slope) = hinge(fz - self.max, self.weight);
-        r[0] = v;
+        r[0] = self.weight * (fz - params[1][0]);
         if let Some(j) = jac {
-            j[0].fill(slope);
+            j[0].fill(self.weight);
+            j[1][0] = -self.weight;
         }
         r[0].is_finite()
     }

@@ -17,7 +17,8 @@
 //!   flight has no force variable at all;
 //! * in stance, the foot-height band and no-slip ([`FootBandBlock`], [`NoSlipBlock`]) and the vertical
 //!   limit's sum ([`GrfLimitBlock`]), inequalities on functions of the states that bounds cannot express:
-//!   one-sided quadratic penalties (ARCHITECTURE.md says why and what they leave).
+//!   one-sided quadratic penalties, each written as a smooth residual against a slack variable whose
+//!   bounds are the allowed interval (ARCHITECTURE.md says why and what they leave).
 //!
 //! [`build`] assembles the physics problem of a trial (with the measurement blocks and the pose prior
 //! of the kinematic FTE), [`solve`] runs it and reads torques, forces, the EOM residual and the cost per
@@ -33,8 +34,8 @@ pub mod schedule;
 pub mod solve;
 
 pub use blocks::{
-    ComPoints, EomBlock, FootBandBlock, GrfLimitBlock, NewtonBlock, NoSlipBlock, SmoothnessBlock,
-    TorqueBlock,
+    slack_start, ComPoints, EomBlock, FootBandBlock, GrfLimitBlock, NewtonBlock, NoSlipBlock,
+    SmoothnessBlock, TorqueBlock,
 };
 pub use problem::{build, PhysicsOptions, PhysicsProblem};
 pub use schedule::{estimate_ground, read_contacts, Schedule};

@@ -2,8 +2,8 @@
 //! weights (monocular-reference.md §7) as defaults.
 
 use crate::blocks::{
-    ComPoints, EomBlock, FootBandBlock, GrfLimitBlock, NewtonBlock, NoSlipBlock, SmoothnessBlock,
-    TorqueBlock,
+    slack_start, ComPoints, EomBlock, FootBandBlock, GrfLimitBlock, NewtonBlock, NoSlipBlock,
+    SmoothnessBlock, TorqueBlock,
 };
 use crate::grf::EDGES;
 use crate::schedule::Schedule;
@@ -142,6 +142,7 @@ pub fn build(
     for &b in &q_blocks {
         pr.set_bounds(b, &lo, &hi);
     }
+    let q0_of = |f: usize| q0[f].as_slice();
     // Measurements.
     let loss: Arc<dyn LossFunction> = Arc::new(fte.loss);
     let mut used = 0;
@@ -205,14 +206,16 @@ pub fn build(
             pr.set_bounds(b, &lam_lo, &lam_hi);
             grf_blocks[f][ft] = Some(b);
             blocks.push(b);
+            let slack =
+                pr.add_parameter_block(&[slack_start(share * EDGES as f64, 0.0, opts.fz_max)]);
+            pr.set_bounds(slack, &[0.0], &[opts.fz_max]);
             pr.add_residual_block(
                 "grf_limit",
                 Box::new(GrfLimitBlock {
-                    max: opts.fz_max,
                     weight: opts.fz_penalty,
                 }),
                 None,
-                &[b],
+                &[b, slack],
             );
         }
         if let Some(com) = &com_points {
@@ -249,35 +252,39 @@ pub fn build(
             &blocks,
         );
         for &ft in &on {
+            let block = NoSlipBlock {
+                dynamics: dynamics.clone(),
+                foot: ft,
+                fps: input.fps,
+                weight: opts.slip_penalty,
+            };
+            let window = [q0_of(f - 1), q0_of(f), q0_of(f + 1)];
+            let v = block.velocity(window).unwrap_or([0.0; 2]);
+            let m = opts.max_slip;
+            let slack = pr.add_parameter_block(&v.map(|x| slack_start(x, -m, m)));
+            pr.set_bounds(slack, &[-m; 2], &[m; 2]);
             pr.add_residual_block(
                 "no_slip",
-                Box::new(NoSlipBlock {
-                    dynamics: dynamics.clone(),
-                    foot: ft,
-                    fps: input.fps,
-                    max_speed: opts.max_slip,
-                    weight: opts.slip_penalty,
-                }),
+                Box::new(block),
                 None,
-                &[q_blocks[f - 1], q_blocks[f], q_blocks[f + 1]],
+                &[q_blocks[f - 1], q_blocks[f], q_blocks[f + 1], slack],
             );
         }
     }
     for f in 0..n {
         for ft in 0..nf {
             if schedule.stance[ft][f] {
-                pr.add_residual_block(
-                    "foot_height",
-                    Box::new(FootBandBlock {
-                        dynamics: dynamics.clone(),
-                        foot: ft,
-                        ground,
-                        band: opts.height_band,
-                        weight: opts.band_penalty,
-                    }),
-                    None,
-                    &[q_blocks[f]],
-                );
+                let block = FootBandBlock {
+                    dynamics: dynamics.clone(),
+                    foot: ft,
+                    ground,
+                    weight: opts.band_penalty,
+                };
+                let b = opts.height_band;
+                let h = block.height(q0_of(f)).unwrap_or(0.0);
+                let slack = pr.add_parameter_block(&[slack_start(h, -b, b)]);
+                pr.set_bounds(slack, &[-b], &[b]);
+                pr.add_residual_block("foot_height", Box::new(block), None, &[q_blocks[f], slack]);
             }
         }
     }

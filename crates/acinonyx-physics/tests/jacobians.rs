@@ -1,12 +1,13 @@
 //! Every physics residual block's Jacobian against central finite differences
 //! (`acinonyx_solver::check_jacobians`), on random states of cheetah-24: the equations of motion with
 //! stance feet, the torque term, marker smoothness, the foot-height band and no-slip (both inside and
-//! outside their feasible sets, where the penalties are active) and the vertical-force limit.
+//! outside their feasible sets) and the vertical-force limit; and that the slack form of the stance
+//! inequalities, at the slack's best value in its box, is the one-sided penalty.
 
 use acinonyx_dynamics::{Dynamics, Stencil};
 use acinonyx_physics::{
-    ComPoints, EomBlock, FootBandBlock, GrfLimitBlock, NewtonBlock, NoSlipBlock, SmoothnessBlock,
-    TorqueBlock,
+    slack_start, ComPoints, EomBlock, FootBandBlock, GrfLimitBlock, NewtonBlock, NoSlipBlock,
+    SmoothnessBlock, TorqueBlock,
 };
 use acinonyx_solver::{check_jacobians, CostFunction};
 use rand::rngs::StdRng;
@@ -90,13 +91,15 @@ fn torque_and_limit_blocks_match_finite_differences() {
     );
     for lam in [[0.1, 0.2, 0.0, 0.3], [2.0, 1.5, 1.0, 1.0]] {
         // Below and above the limit of 5 body weights (the second has Σλ = 5.5).
-        check(
-            "grf limit",
-            &GrfLimitBlock {
-                max: 5.0,
-                weight: 100.0,
-            },
-            &[lam.to_vec()],
+        let block = GrfLimitBlock { weight: 100.0 };
+        let fz: f64 = lam.iter().sum();
+        let slack = slack_start(fz, 0.0, 5.0);
+        check("grf limit", &block, &[lam.to_vec(), vec![slack]]);
+        let mut r = [0.0];
+        assert!(block.evaluate(&[&lam, &[slack]], &mut r, None));
+        assert!(
+            (r[0] - 100.0 * (fz - 5.0).max(0.0)).abs() < 1e-12,
+            "{r:?} at Σλ = {fz}"
         );
     }
 }
@@ -119,11 +122,11 @@ fn smoothness_block_matches_finite_differences() {
 }
 
 #[test]
-fn foot_band_and_no_slip_match_finite_differences_where_active_and_not() {
+fn foot_band_and_no_slip_match_finite_differences_inside_and_outside_their_bands() {
     let dy = dynamics();
     let mut rng = StdRng::seed_from_u64(14);
     let p = dy.n_coords();
-    let mut active = [0, 0];
+    let mut outside = [0, 0];
     for _ in 0..6 {
         let w = window(&mut rng, p);
         let feet = dy.feet(&w[1], &vec![0.0; p]).unwrap();
@@ -134,33 +137,49 @@ fn foot_band_and_no_slip_match_finite_differences_where_active_and_not() {
                 dynamics: dy.clone(),
                 foot,
                 ground: state.position[2] - off,
-                band: 0.10,
                 weight: 1e3,
             };
-            let refs = [w[1].as_slice()];
+            let h = band.height(&w[1]).unwrap();
+            let s = slack_start(h, -0.10, 0.10);
             let mut r = [0.0];
-            assert!(band.evaluate(&refs, &mut r, None));
-            active[0] += usize::from(r[0] > 0.0);
-            check("foot band", &band, &[w[1].clone()]);
+            assert!(band.evaluate(&[&w[1], &[s]], &mut r, None));
+            // At the slack's best value the residual is the one-sided penalty weight·max(0, |h| − band).
+            let penalty = 1e3 * (h.abs() - 0.10).max(0.0);
+            assert!(
+                (r[0].abs() - penalty).abs() < 1e-9,
+                "{r:?} against {penalty}"
+            );
+            outside[0] += usize::from(penalty > 0.0);
+            check("foot band", &band, &[w[1].clone(), vec![s]]);
             for max_speed in [0.05, 100.0] {
                 let slip = NoSlipBlock {
                     dynamics: dy.clone(),
                     foot,
                     fps: 90.0,
-                    max_speed,
                     weight: 100.0,
                 };
-                let refs: Vec<&[f64]> = w.iter().map(|v| v.as_slice()).collect();
+                let v = slip.velocity([&w[0], &w[1], &w[2]]).unwrap();
+                let s = v.map(|x| slack_start(x, -max_speed, max_speed));
+                let mut params: Vec<Vec<f64>> = w.to_vec();
+                params.push(s.to_vec());
+                let refs: Vec<&[f64]> = params.iter().map(|v| v.as_slice()).collect();
                 let mut r = [0.0; 2];
                 assert!(slip.evaluate(&refs, &mut r, None));
-                active[1] += usize::from(r.iter().any(|v| *v > 0.0));
-                check("no slip", &slip, &w);
+                for a in 0..2 {
+                    let penalty = 100.0 * (v[a].abs() - max_speed).max(0.0);
+                    assert!(
+                        (r[a].abs() - penalty).abs() < 1e-9,
+                        "{r:?} against {penalty}"
+                    );
+                    outside[1] += usize::from(penalty > 0.0);
+                }
+                check("no slip", &slip, &params);
             }
         }
     }
     assert!(
-        active[0] > 0 && active[1] > 0,
-        "the penalties were never active: {active:?}"
+        outside[0] > 0 && outside[1] > 0,
+        "no state was outside a band: {outside:?}"
     );
 }
 
