@@ -87,6 +87,7 @@ def reconstruct(
     contacts: Optional[PathLike] = None,
     ground_height: Optional[float] = None,
     physics_iterations: Optional[int] = None,
+    stance_band: Optional[float] = None,
     track: Optional[int] = None,
     calibration_units: str = "mm",
     refine_encoder: bool = False,
@@ -132,6 +133,8 @@ def reconstruct(
         ground_height: ``method="physics"``: the ground plane's height (m); default metadata.json's,
             else estimated from the kinematic solution's feet.
         physics_iterations: ``method="physics"``: the physics solve's iteration cap.
+        stance_band: ``method="physics"``: a foot in stance stays within this height (m) of the
+            ground plane; default 0.10 (the monocular paper's; its force-plate runs used 0.03).
         track: the track of SLEAP analysis files to read (default 0, the first).
         calibration_units: the unit of a calibration.toml's translations: ``"mm"`` (Anipose, the
             default) or ``"m"`` (Pose2Sim).
@@ -166,6 +169,7 @@ def reconstruct(
         contacts=contacts,
         ground_height=ground_height,
         physics_iterations=physics_iterations,
+        stance_band=stance_band,
         track=track,
         calibration_units=calibration_units,
         refine_encoder=refine_encoder,
@@ -258,6 +262,7 @@ def reconstruct_arrays(
     contacts: Optional[PathLike] = None,
     ground_height: Optional[float] = None,
     physics_iterations: Optional[int] = None,
+    stance_band: Optional[float] = None,
     progress: Optional[Progress] = None,
 ) -> Reconstruction:
     """Reconstruct 2-D points held in arrays: the same solve as :func:`reconstruct` on a folder holding
@@ -281,7 +286,7 @@ def reconstruct_arrays(
         ground_plane_height: height of the ground plane (m); default 0.
         start, end, method, prior, max_iterations, outlier_px, side_slip, no_pose_prior,
         no_motion_prior, init_states, mono_depth, mono_headings, ground_sigma, contacts, ground_height,
-        physics_iterations, progress: as for :func:`reconstruct`.
+        physics_iterations, stance_band, progress: as for :func:`reconstruct`.
 
     Raises:
         AcinonyxError: arrays of the wrong shape, non-finite calibrations, points far outside the
@@ -329,6 +334,7 @@ def reconstruct_arrays(
         contacts=contacts,
         ground_height=ground_height,
         physics_iterations=physics_iterations,
+        stance_band=stance_band,
     )
     return _native.reconstruct_arrays(
         pts,

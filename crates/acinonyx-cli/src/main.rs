@@ -228,6 +228,10 @@ struct RunArgs {
     /// With --method physics: iteration budget of the physics solve.
     #[arg(long)]
     physics_iterations: Option<usize>,
+    /// With --method physics: a foot in stance stays within this height (m) of the ground plane.
+    /// Default 0.10 (the monocular paper's); its force-plate runs used 0.03.
+    #[arg(long, value_name = "M")]
+    stance_band: Option<f64>,
     /// Rotating cameras (encoder/<camera>.csv): make each frame's encoder angle of each camera on a motor
     /// an unknown of the FTE problem, tied to the logged angle (σ --encoder-sd-mrad) and smoothed by a
     /// constant-acceleration model (σ --encoder-accel-sd); writes encoder_refined.csv and the angles'
@@ -354,6 +358,7 @@ impl RunArgs {
             },
             contacts: self.contacts.clone(),
             ground_height: self.ground_height,
+            stance_band: self.stance_band,
             physics_iterations: self.physics_iterations,
             refine_encoder: self.refine_encoder.then_some(
                 acinonyx_fte::encoder::EncoderRefinement {

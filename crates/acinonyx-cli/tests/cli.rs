@@ -742,3 +742,58 @@ fn physics_options_on_another_method_are_errors() {
     );
     assert_nothing_written(&out);
 }
+
+/// A user's skeleton travels with the output folder: reconstruct writes skeleton.toml and summary.json's
+/// `skeleton_file`, so that `evaluate` reads the folder (moved elsewhere) without `--skeleton`: the
+/// summary's `skeleton` is the skeleton's name, which is no built-in and no file.
+#[test]
+fn a_user_skeleton_is_written_beside_the_results_and_evaluate_finds_it() {
+    let d = scratch("user-skeleton");
+    let sim = d.join("sim");
+    let o = acinonyx(&[
+        "rig",
+        "simulate",
+        "--scenario",
+        "human-5ms-6m",
+        "--out",
+        sim.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let out = d.join("out");
+    let o = acinonyx(&[
+        "reconstruct",
+        sim.join("static").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--no-plots",
+        "--max-iterations",
+        "10",
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["skeleton"], "human-14");
+    assert_eq!(summary["skeleton_file"], "skeleton.toml");
+    let toml = std::fs::read_to_string(out.join("skeleton.toml")).unwrap();
+    assert!(toml.contains("human-14"), "{toml}");
+    let moved = d.join("moved");
+    copy_dir(&out, &moved);
+    let o = acinonyx(&[
+        "evaluate",
+        "--reference",
+        sim.join("truth").to_str().unwrap(),
+        "--estimate",
+        moved.to_str().unwrap(),
+        "--json",
+    ]);
+    let (stdout, stderr) = text(&o);
+    assert!(o.status.success(), "{stderr}");
+    let m: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert!(
+        m["mpjpe_mm"].as_f64().is_some_and(f64::is_finite),
+        "{stdout}"
+    );
+    // A built-in skeleton writes no skeleton.toml.
+    let (demo_out, _) = demo();
+    assert!(!demo_out.join("fte").join("skeleton.toml").exists());
+}

@@ -5,7 +5,8 @@
 //!   skeleton from `q` (54 absolute coordinates, preferred: unambiguous) or `x` (28 reduced ones), falling
 //!   back to the file's own `com_pos`;
 //! * an `acinonyx reconstruct` output directory: `positions.csv` (`frame,marker,x,y,z`), `states.csv`
-//!   (`frame` + one column per generalised coordinate) and `summary.json` (optional `skeleton`, `animal`,
+//!   (`frame` + one column per generalised coordinate) and `summary.json` (optional `skeleton`,
+//!   `skeleton_file` — a user's skeleton written beside it —, `animal`,
 //!   `fps`); the COM comes from the states through the skeleton;
 //! * a bare positions CSV (COM only if a `states.csv` sits beside it).
 //!
@@ -709,10 +710,12 @@ fn read_positions_file(path: &Path, opts: &ReadOptions) -> Result<Trajectory> {
         return Ok(t);
     }
     let (animal, animal_from) = choose_animal(opts, own_animal);
-    let skeleton_name = match (&opts.skeleton, s_str("skeleton")?) {
-        (Some(s), _) => Some(s.clone()),
-        (None, Some(s)) => Some(s),
-        (None, None) => infer_skeleton(&states_path)?,
+    // A user's skeleton travels with the output folder as `skeleton_file` (skeleton.toml beside it).
+    let skeleton_name = match (&opts.skeleton, s_str("skeleton_file")?, s_str("skeleton")?) {
+        (Some(s), _, _) => Some(s.clone()),
+        (None, Some(file), _) => Some(dir.join(file).display().to_string()),
+        (None, None, Some(s)) => Some(s),
+        (None, None, None) => infer_skeleton(&states_path)?,
     };
     let Some(skeleton_name) = skeleton_name else {
         t.com_note = format!(

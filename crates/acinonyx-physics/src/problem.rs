@@ -34,7 +34,8 @@ pub struct PhysicsOptions {
     pub pose_weight: f64,
     /// Friction coefficient (the paper: 0.8).
     pub mu: f64,
-    /// Largest vertical force per foot (body weights; the paper: 5, force-plate trials 3).
+    /// Largest vertical force per foot (body weights; the paper: 5, also on its force-plate trials,
+    /// whose limit of 3 is on each horizontal pyramid component and does not bind below Fz ≤ 5 with μ = 0.8).
     pub fz_max: f64,
     /// Smallest vertical force in stance (body weights; the paper: 0.01).
     pub fz_min: f64,

@@ -35,6 +35,7 @@ pub const OPTION_NAMES: &[&str] = &[
     "contacts",
     "ground_height",
     "physics_iterations",
+    "stance_band",
     "refine_encoder",
     "encoder_sd_mrad",
     "encoder_accel_sd",
@@ -122,6 +123,7 @@ pub fn options_from_dict(d: &Bound<'_, PyDict>) -> PyResult<ReconstructOptions> 
             }
             "contacts" => o.contacts = Some(get!(PathBuf, "a contact JSON path")),
             "ground_height" => o.ground_height = Some(get!(f64, "a height (m)")),
+            "stance_band" => o.stance_band = Some(get!(f64, "a half-width (m)")),
             "refine_encoder" => refine_encoder = get!(bool, "True or False"),
             "encoder_sd_mrad" => encoder.sd_rad = get!(f64, "a σ in mrad") * 1e-3,
             "encoder_accel_sd" => encoder.accel_sd = get!(f64, "a σ in rad/s²"),

@@ -83,6 +83,9 @@ pub struct ReconstructOptions {
     /// `--method physics`: iteration budget of the physics solve (default
     /// [`acinonyx_physics::PhysicsOptions`]'s).
     pub physics_iterations: Option<usize>,
+    /// `--method physics`: half-width (m) of the band around the ground plane that a foot in stance stays
+    /// in (default [`acinonyx_physics::PhysicsOptions`]'s 0.10, the paper's; its force-plate runs 0.03).
+    pub stance_band: Option<f64>,
     /// `--refine-encoder`: the encoder angle of each frame of each camera on a motor becomes a parameter
     /// block of the FTE problem, tied to the logged angle and smoothed by a constant-acceleration model
     /// ([`acinonyx_fte::encoder`]); `None`: the logged angles are used as they are.
@@ -115,6 +118,7 @@ impl Default for ReconstructOptions {
             contacts: None,
             ground_height: None,
             physics_iterations: None,
+            stance_band: None,
             refine_encoder: None,
         }
     }
@@ -183,6 +187,7 @@ impl ReconstructOptions {
                 (self.contacts.is_some(), "--contacts"),
                 (self.ground_height.is_some(), "--ground-height"),
                 (self.physics_iterations.is_some(), "--physics-iterations"),
+                (self.stance_band.is_some(), "--stance-band"),
             ];
             if let Some((_, name)) = physics_only.iter().find(|(set, _)| *set) {
                 bail!("{name} applies to --method physics only");
@@ -191,6 +196,11 @@ impl ReconstructOptions {
         if let Some(g) = self.ground_height {
             if !(g.is_finite() && g.abs() <= 1000.0) {
                 bail!("--ground-height must be a finite height (m), got {g}");
+            }
+        }
+        if let Some(b) = self.stance_band {
+            if !(b.is_finite() && b > 0.0 && b <= 10.0) {
+                bail!("--stance-band must be a half-width in m, above 0 and at most 10, got {b}");
             }
         }
         if let Some(r) = &self.refine_encoder {
@@ -276,6 +286,17 @@ mod tests {
                 o.ground_height = Some(f64::NAN)
             },
             "--ground-height",
+        );
+        bad(
+            |o| o.stance_band = Some(0.03),
+            "--stance-band applies to --method physics",
+        );
+        bad(
+            |o| {
+                o.method = Method::Physics;
+                o.stance_band = Some(0.0)
+            },
+            "--stance-band must be a half-width",
         );
     }
 }

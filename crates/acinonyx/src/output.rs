@@ -34,6 +34,7 @@ pub const OUTPUT_FILES: &[&str] = &[
     "positions.npy",
     "pose-3d.csv",
     "encoder_refined.csv",
+    "skeleton.toml",
 ];
 
 /// The file name an export gets in an output folder (`reconstruct --export`).
@@ -155,7 +156,8 @@ pub fn grf_csv(k: &crate::physics::Kinetics) -> Result<String> {
 impl Reconstruction {
     /// Every output file of this run, rendered: positions.csv, states.csv (FTE, physics), com.csv (with
     /// a skeleton that has inertias), torques.csv, grf.csv and contacts.json (physics), uncertainty.csv,
-    /// reprojection.csv, scene.json, summary.json, report.html and, with `plots` (and a font),
+    /// reprojection.csv, scene.json, summary.json, report.html, skeleton.toml (a skeleton that is not a
+    /// built-in) and, with `plots` (and a font),
     /// reprojection.svg, trajectory.svg and (physics) grf.svg, torques.svg.
     pub fn files(&self, plots: bool) -> Result<Vec<(String, Vec<u8>)>> {
         self.files_with_exports(plots, &[], None)
@@ -185,6 +187,9 @@ impl Reconstruction {
         ));
         if let Some(e) = &self.encoder_refined {
             files.push(("encoder_refined.csv".into(), e.clone().into_bytes()));
+        }
+        if let Some(t) = &self.skeleton_toml {
+            files.push(("skeleton.toml".into(), t.clone().into_bytes()));
         }
         if let Some(c) = &self.com {
             files.push(("com.csv".into(), com_csv(&self.frames, c)?.into_bytes()));

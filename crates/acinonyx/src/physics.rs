@@ -151,6 +151,9 @@ pub(crate) fn physics_stage(
     if let Some(m) = opts.physics_iterations {
         popts.solver.max_iterations = m;
     }
+    if let Some(b) = opts.stance_band {
+        popts.height_band = b;
+    }
     let dy = Arc::new(dy);
     let mut pp = acinonyx_physics::build(
         input,

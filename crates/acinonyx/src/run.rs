@@ -57,6 +57,9 @@ pub struct Reconstruction {
     /// `--refine-encoder`: encoder_refined.csv (`camera,frame,angle_rad,logged_rad,change_mrad`: the
     /// refined and the logged angle of every frame of every camera on a motor).
     pub encoder_refined: Option<String>,
+    /// A skeleton that is not a built-in (a user's file): its TOML (skeleton.toml, so that the output
+    /// folder can be evaluated without the original file).
+    pub skeleton_toml: Option<String>,
 }
 
 /// The result of `--refine-encoder`: the input at the refined angles, and the angles.
@@ -205,6 +208,10 @@ pub fn reconstruct(
     let obj = summary.as_object_mut().expect("summary is an object");
     obj.insert("trial".into(), json!(trial.trial.dir.display().to_string()));
     obj.insert("skeleton".into(), json!(skeleton.name()));
+    let user_skeleton = !acinonyx_model::BUILTIN_NAMES.contains(&skeleton.name());
+    if user_skeleton {
+        obj.insert("skeleton_file".into(), json!("skeleton.toml"));
+    }
     obj.insert("animal".into(), json!(trial.animal));
     obj.insert("cameras".into(), json!(cameras));
     obj.insert(
@@ -243,6 +250,7 @@ pub fn reconstruct(
         scene: crate::report::scene(input),
         observations,
         encoder_refined,
+        skeleton_toml: user_skeleton.then(|| skeleton.to_toml()),
     })
 }
 
