@@ -21,41 +21,59 @@ pub trait LossFunction: Send + Sync {
 /// AcinoSet's redescending loss (fte-reference.md §4.3) in units of the residual: a sigmoid blend of a
 /// quadratic (to ≈a), a linear part (to ≈b), a taper, and the constant plateau `ab − a²/2 + a(c−b)/2`.
 /// Its quirks are kept on purpose so objectives compare with the reference: ρ(0) ≈ −0.2141 and a cusp at 0.
+///
+/// The loss is evaluated for every scalar residual at every iteration, so its constants (e^a, e^b,
+/// e^c and the curvature weight near 0) are computed once, in [`RedescendingLoss::new`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RedescendingLoss {
     /// End of the quadratic part.
-    pub a: f64,
+    a: f64,
     /// End of the linear part.
-    pub b: f64,
+    b: f64,
     /// Start of the plateau.
-    pub c: f64,
+    c: f64,
+    /// e^a, e^b, e^c.
+    exp_k: [f64; 3],
+    /// The curvature weight used below e = 0.5 (ρ_e′(0.5), floored at 0).
+    weight_near_zero: f64,
 }
 
 impl Default for RedescendingLoss {
     fn default() -> Self {
-        RedescendingLoss {
-            a: 3.0,
-            b: 10.0,
-            c: 20.0,
-        }
+        RedescendingLoss::new(3.0, 10.0, 20.0)
     }
 }
 
 impl RedescendingLoss {
+    /// The loss with its quadratic part ending at ≈`a`, its linear part at ≈`b` and its plateau from
+    /// ≈`c` (residual units; AcinoSet's 3, 10, 20).
+    pub fn new(a: f64, b: f64, c: f64) -> Self {
+        let mut l = RedescendingLoss {
+            a,
+            b,
+            c,
+            exp_k: [a.exp(), b.exp(), c.exp()],
+            weight_near_zero: 0.0,
+        };
+        l.weight_near_zero = l.rho_e(0.5).1.max(0.0);
+        l
+    }
+
     /// ρ(e) and dρ/de for e = |r| ≥ 0.
     pub fn rho_e(&self, e: f64) -> (f64, f64) {
         let (a, b, c) = (self.a, self.b, self.c);
-        // S(e − k) = 1/(1 + e^{k−e}); one exponential serves all three sigmoids.
+        // S(e − k) = 1/(1 + e^{k−e}) = 1/(1 + e^k·e^{−e}); one exponential serves all three sigmoids.
         let x = (-e).exp();
-        let sig = |k: f64| {
-            let z = k.exp() * x;
+        let sig = |exp_k: f64| {
+            let z = exp_k * x;
             if z.is_finite() {
                 1.0 / (1.0 + z)
             } else {
                 0.0
             }
         };
-        let (sa, sb, sc) = (sig(a), sig(b), sig(c));
+        let [ea, eb, ec] = self.exp_k;
+        let (sa, sb, sc) = (sig(ea), sig(eb), sig(ec));
         let (dsa, dsb, dsc) = (sa * (1.0 - sa), sb * (1.0 - sb), sc * (1.0 - sc));
         let quad = e * e / 2.0;
         let lin = a * e - a * a / 2.0;
@@ -89,7 +107,7 @@ impl LossFunction for RedescendingLoss {
         let weight = if e >= 0.5 {
             d_rho.max(0.0)
         } else {
-            (self.rho_e(0.5).1 / 1.0).max(0.0)
+            self.weight_near_zero
         };
         LossValue { rho, d_rho, weight }
     }
