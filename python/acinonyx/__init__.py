@@ -88,6 +88,7 @@ def reconstruct(
     ground_height: Optional[float] = None,
     physics_iterations: Optional[int] = None,
     stance_band: Optional[float] = None,
+    grf_xy_max: Optional[float] = None,
     track: Optional[int] = None,
     calibration_units: str = "mm",
     refine_encoder: bool = False,
@@ -135,6 +136,8 @@ def reconstruct(
         physics_iterations: ``method="physics"``: the physics solve's iteration cap.
         stance_band: ``method="physics"``: a foot in stance stays within this height (m) of the
             ground plane; default 0.10 (the monocular paper's; its force-plate runs used 0.03).
+        grf_xy_max: ``method="physics"``: the largest horizontal force (body weights) along each
+            direction of the friction pyramid; default 5 (the monocular paper's; its force-plate runs 3).
         track: the track of SLEAP analysis files to read (default 0, the first).
         calibration_units: the unit of a calibration.toml's translations: ``"mm"`` (Anipose, the
             default) or ``"m"`` (Pose2Sim).
@@ -170,6 +173,7 @@ def reconstruct(
         ground_height=ground_height,
         physics_iterations=physics_iterations,
         stance_band=stance_band,
+        grf_xy_max=grf_xy_max,
         track=track,
         calibration_units=calibration_units,
         refine_encoder=refine_encoder,
@@ -263,6 +267,7 @@ def reconstruct_arrays(
     ground_height: Optional[float] = None,
     physics_iterations: Optional[int] = None,
     stance_band: Optional[float] = None,
+    grf_xy_max: Optional[float] = None,
     progress: Optional[Progress] = None,
 ) -> Reconstruction:
     """Reconstruct 2-D points held in arrays: the same solve as :func:`reconstruct` on a folder holding
@@ -286,7 +291,7 @@ def reconstruct_arrays(
         ground_plane_height: height of the ground plane (m); default 0.
         start, end, method, prior, max_iterations, outlier_px, side_slip, no_pose_prior,
         no_motion_prior, init_states, mono_depth, mono_headings, ground_sigma, contacts, ground_height,
-        physics_iterations, stance_band, progress: as for :func:`reconstruct`.
+        physics_iterations, stance_band, grf_xy_max, progress: as for :func:`reconstruct`.
 
     Raises:
         AcinonyxError: arrays of the wrong shape, non-finite calibrations, points far outside the
@@ -335,6 +340,7 @@ def reconstruct_arrays(
         ground_height=ground_height,
         physics_iterations=physics_iterations,
         stance_band=stance_band,
+        grf_xy_max=grf_xy_max,
     )
     return _native.reconstruct_arrays(
         pts,

@@ -188,6 +188,8 @@ def test_new_keywords_reach_the_solver(demo):
         acinonyx.reconstruct(demo / "trial", stance_band=0.03)
     with pytest.raises(acinonyx.AcinonyxError, match="--stance-band must be a half-width"):
         acinonyx.reconstruct(demo / "trial", method="physics", stance_band=-1.0)
+    with pytest.raises(acinonyx.AcinonyxError, match="--grf-xy-max applies to --method physics only"):
+        acinonyx.reconstruct(demo / "trial", grf_xy_max=3.0)
     # One camera with the ground term and segment depths: a different solution from the default's.
     plain = acinonyx.reconstruct(demo / "trial", cameras=["cam1"], max_iterations=5)
     varied = acinonyx.reconstruct(

@@ -249,6 +249,7 @@ pub fn run(a: &DemoArgs) -> Result<()> {
                 ground_height: None,
                 physics_iterations: None,
                 stance_band: None,
+                grf_xy_max: None,
                 refine_encoder: false,
                 encoder_sd_mrad: acinonyx_fte::encoder::DEFAULT_ENCODER_SD_RAD * 1e3,
                 encoder_accel_sd: acinonyx_fte::encoder::DEFAULT_ENCODER_ACCEL_SD,

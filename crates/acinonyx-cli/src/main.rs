@@ -232,6 +232,11 @@ struct RunArgs {
     /// Default 0.10 (the monocular paper's); its force-plate runs used 0.03.
     #[arg(long, value_name = "M")]
     stance_band: Option<f64>,
+    /// With --method physics: the largest horizontal ground reaction force (body weights) along each
+    /// of the friction pyramid's four directions. Default 5 (the monocular paper's); its force-plate
+    /// runs used 3.
+    #[arg(long, value_name = "BW")]
+    grf_xy_max: Option<f64>,
     /// Rotating cameras (encoder/<camera>.csv): make each frame's encoder angle of each camera on a motor
     /// an unknown of the FTE problem, tied to the logged angle (σ --encoder-sd-mrad) and smoothed by a
     /// constant-acceleration model (σ --encoder-accel-sd); writes encoder_refined.csv and the angles'
@@ -359,6 +364,7 @@ impl RunArgs {
             contacts: self.contacts.clone(),
             ground_height: self.ground_height,
             stance_band: self.stance_band,
+            grf_xy_max: self.grf_xy_max,
             physics_iterations: self.physics_iterations,
             refine_encoder: self.refine_encoder.then_some(
                 acinonyx_fte::encoder::EncoderRefinement {

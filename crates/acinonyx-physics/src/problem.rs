@@ -34,9 +34,11 @@ pub struct PhysicsOptions {
     pub pose_weight: f64,
     /// Friction coefficient (the paper: 0.8).
     pub mu: f64,
-    /// Largest vertical force per foot (body weights; the paper: 5, also on its force-plate trials,
-    /// whose limit of 3 is on each horizontal pyramid component and does not bind below Fz ≤ 5 with μ = 0.8).
+    /// Largest vertical force per foot (body weights; the paper: 5).
     pub fz_max: f64,
+    /// Largest horizontal force along each of the pyramid's four directions, the paper's GRFxy_i
+    /// (body weights; the paper: 5, force-plate trials 3): the edge coefficient λ_i ≤ this / μ.
+    pub fxy_max: f64,
     /// Smallest vertical force in stance (body weights; the paper: 0.01).
     pub fz_min: f64,
     /// Foot-height band in stance (m; the paper: ±0.10, force-plate trials ±0.03).
@@ -67,6 +69,7 @@ impl Default for PhysicsOptions {
             pose_weight: 1.0,
             mu: 0.8,
             fz_max: 5.0,
+            fxy_max: 5.0,
             fz_min: 0.01,
             height_band: 0.10,
             max_slip: 1.0,
@@ -186,7 +189,8 @@ pub fn build(
     let mut tau_blocks = vec![None; n];
     let mut grf_blocks = vec![vec![None; nf]; n];
     let lam_lo = vec![opts.fz_min / EDGES as f64; EDGES];
-    let lam_hi = vec![opts.fz_max; EDGES];
+    // λ_i ≤ Fz_max follows from Σλ ≤ Fz_max; GRFxy_i = μ λ_i ≤ Fxy_max bounds each edge on its own.
+    let lam_hi = vec![opts.fz_max.min(opts.fxy_max / opts.mu); EDGES];
     for f in 1..n - 1 {
         let tb = pr.add_parameter_block(&vec![0.0; k]);
         tau_blocks[f] = Some(tb);

@@ -86,6 +86,10 @@ pub struct ReconstructOptions {
     /// `--method physics`: half-width (m) of the band around the ground plane that a foot in stance stays
     /// in (default [`acinonyx_physics::PhysicsOptions`]'s 0.10, the paper's; its force-plate runs 0.03).
     pub stance_band: Option<f64>,
+    /// `--method physics`: the largest horizontal force (body weights) along each direction of the
+    /// friction pyramid (default [`acinonyx_physics::PhysicsOptions`]'s 5, the paper's; its force-plate
+    /// runs 3).
+    pub grf_xy_max: Option<f64>,
     /// `--refine-encoder`: the encoder angle of each frame of each camera on a motor becomes a parameter
     /// block of the FTE problem, tied to the logged angle and smoothed by a constant-acceleration model
     /// ([`acinonyx_fte::encoder`]); `None`: the logged angles are used as they are.
@@ -119,6 +123,7 @@ impl Default for ReconstructOptions {
             ground_height: None,
             physics_iterations: None,
             stance_band: None,
+            grf_xy_max: None,
             refine_encoder: None,
         }
     }
@@ -188,6 +193,7 @@ impl ReconstructOptions {
                 (self.ground_height.is_some(), "--ground-height"),
                 (self.physics_iterations.is_some(), "--physics-iterations"),
                 (self.stance_band.is_some(), "--stance-band"),
+                (self.grf_xy_max.is_some(), "--grf-xy-max"),
             ];
             if let Some((_, name)) = physics_only.iter().find(|(set, _)| *set) {
                 bail!("{name} applies to --method physics only");
@@ -201,6 +207,11 @@ impl ReconstructOptions {
         if let Some(b) = self.stance_band {
             if !(b.is_finite() && b > 0.0 && b <= 10.0) {
                 bail!("--stance-band must be a half-width in m, above 0 and at most 10, got {b}");
+            }
+        }
+        if let Some(f) = self.grf_xy_max {
+            if !(f.is_finite() && f > 0.0 && f <= 100.0) {
+                bail!("--grf-xy-max must be a force in body weights, above 0 and at most 100, got {f}");
             }
         }
         if let Some(r) = &self.refine_encoder {

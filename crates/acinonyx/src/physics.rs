@@ -154,6 +154,9 @@ pub(crate) fn physics_stage(
     if let Some(b) = opts.stance_band {
         popts.height_band = b;
     }
+    if let Some(f) = opts.grf_xy_max {
+        popts.fxy_max = f;
+    }
     let dy = Arc::new(dy);
     let mut pp = acinonyx_physics::build(
         input,
@@ -280,7 +283,7 @@ pub(crate) fn physics_stage(
         "options": {
             "eom_weight": popts.eom_weight, "torque_weight": popts.torque_weight,
             "smoothness_weight": popts.smoothness_weight, "pose_weight": if prior.is_some() { popts.pose_weight } else { 0.0 },
-            "mu": popts.mu, "fz_max_bw": popts.fz_max, "fz_min_bw": popts.fz_min,
+            "mu": popts.mu, "fz_max_bw": popts.fz_max, "fxy_max_bw": popts.fxy_max, "fz_min_bw": popts.fz_min,
             "height_band_m": popts.height_band, "max_slip_mps": popts.max_slip,
             "side_slip_sigma": popts.side_slip,
         },
