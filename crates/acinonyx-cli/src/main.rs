@@ -409,6 +409,23 @@ fn reconstruct(a: &ReconstructArgs) -> Result<acinonyx::Reconstruction> {
         s["total_seconds"].as_f64().unwrap_or(f64::NAN),
         a.out.display()
     );
+    // A solve that ran out of iterations is a result, but not a converged one: say so.
+    for (what, stage, flag) in [
+        ("the solve", s, "--max-iterations"),
+        (
+            "the kinematic stage",
+            &s["kinematic_stage"],
+            "--max-iterations",
+        ),
+        ("the physics solve", &s["physics"], "--physics-iterations"),
+    ] {
+        if stage["stop_reason"] == "max_iterations" {
+            eprintln!(
+                "warning: {what} stopped at its iteration cap ({}) before converging; {flag} raises it",
+                stage["max_iterations"]
+            );
+        }
+    }
     Ok(rec)
 }
 

@@ -797,3 +797,33 @@ fn a_user_skeleton_is_written_beside_the_results_and_evaluate_finds_it() {
     let (demo_out, _) = demo();
     assert!(!demo_out.join("fte").join("skeleton.toml").exists());
 }
+
+/// A solve that stops at its iteration cap is written, with a warning that it did not converge and
+/// which flag raises the cap; a converged one prints no warning.
+#[test]
+fn a_solve_stopped_at_its_cap_is_a_warning() {
+    let d = scratch("cap-warning");
+    let trial = trial_dir();
+    let run = |extra: &[&str]| {
+        let out = d.join(extra.len().to_string());
+        let mut args = vec![
+            "reconstruct",
+            trial.as_str(),
+            "--out",
+            out.to_str().unwrap(),
+            "--no-plots",
+        ];
+        args.extend_from_slice(extra);
+        let o = acinonyx(&args);
+        assert!(o.status.success(), "{}", text(&o).1);
+        assert!(out.join("positions.csv").is_file());
+        text(&o).1
+    };
+    let e = run(&["--max-iterations", "2"]);
+    assert!(
+        e.contains("warning: the solve stopped at its iteration cap (2) before converging; --max-iterations raises it"),
+        "{e}"
+    );
+    let e = run(&[]);
+    assert!(!e.contains("warning:"), "{e}");
+}
