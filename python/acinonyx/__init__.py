@@ -57,9 +57,14 @@ def _prior_path(prior: Union[PathLike, Prior, None]) -> Optional[PathLike]:
 
 def _solve_options(*, prior: Union[PathLike, Prior, None], ground_sigma: Any, **given: Any) -> Dict[str, Any]:
     """The keyword arguments of a solve as the native module takes them (a saved Prior as its path, the
-    ground σ's as two floats)."""
+    ground σ's as "off", one float or two)."""
     given["prior"] = _prior_path(prior)
-    given["ground_sigma"] = None if ground_sigma is None else (float(ground_sigma[0]), float(ground_sigma[1]))
+    if ground_sigma is None or isinstance(ground_sigma, str):
+        given["ground_sigma"] = ground_sigma
+    elif isinstance(ground_sigma, (int, float)):
+        given["ground_sigma"] = float(ground_sigma)
+    else:
+        given["ground_sigma"] = tuple(float(v) for v in ground_sigma)
     return given
 
 
@@ -83,7 +88,7 @@ def reconstruct(
     init_states: Optional[PathLike] = None,
     mono_depth: str = "trunk",
     mono_headings: Optional[bool] = None,
-    ground_sigma: Optional[Tuple[float, float]] = None,
+    ground_sigma: Union[str, float, Tuple[float, float], None] = None,
     contacts: Optional[PathLike] = None,
     ground_height: Optional[float] = None,
     physics_iterations: Optional[int] = None,
@@ -127,8 +132,9 @@ def reconstruct(
             initialisation (the image motion's path, its mirror image, the paths at the depths of
             eight headings around the line of sight) and go on from the lowest objective; ``None`` (default): on without a
             prior, off with one.
-        ground_sigma: with one camera, ``(below, above)``: σ (m) of the ground term below and above the
-            ground plane; default off.
+        ground_sigma: with one camera, the ground term on the ground plane: ``below`` (a floor: σ in m
+            of a foot below the plane, free above it), ``(below, above)`` (also the lowest foot pulled
+            onto the plane) or ``"off"``; ``None`` (default): the floor with σ 0.02 m.
         contacts: ``method="physics"``: a contact schedule (the paper's contact JSON) instead of
             detecting it.
         ground_height: ``method="physics"``: the ground plane's height (m); default metadata.json's,
@@ -262,7 +268,7 @@ def reconstruct_arrays(
     init_states: Optional[PathLike] = None,
     mono_depth: str = "trunk",
     mono_headings: Optional[bool] = None,
-    ground_sigma: Optional[Tuple[float, float]] = None,
+    ground_sigma: Union[str, float, Tuple[float, float], None] = None,
     contacts: Optional[PathLike] = None,
     ground_height: Optional[float] = None,
     physics_iterations: Optional[int] = None,
@@ -364,7 +370,7 @@ def train_prior(
     select: bool = False,
     method: str = "lasso",
     alpha: float = 1e-2,
-    motion_frame: str = "absolute",
+    motion_frame: str = "heading",
     seed: int = 42,
     restarts: int = 4,
     coordinates: str = "auto",

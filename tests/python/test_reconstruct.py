@@ -225,3 +225,19 @@ def test_refine_encoder_keywords_reach_the_solver(demo):
         acinonyx.reconstruct(demo / "trial", refine_encoder=True, encoder_sd_mrad=-1.0)
     with pytest.raises(acinonyx.AcinonyxError, match="refine-encoder"):
         acinonyx.reconstruct(demo / "trial", refine_encoder=True)  # the demo's cameras do not turn
+
+
+def test_ground_sigma_forms(demo):
+    """`ground_sigma` is --ground-sigma: the floor by default, "off", one σ (a floor) or two."""
+    seen = []
+    floor = acinonyx.reconstruct(
+        demo / "trial", cameras=["cam1"], max_iterations=5, progress=lambda i, n, cost: seen.append(i)
+    )
+    assert "ground_stage" in floor.summary
+    assert seen == list(range(1, floor.summary["iterations"] + 1)), "progress through both stages"
+    same = acinonyx.reconstruct(demo / "trial", cameras=["cam1"], max_iterations=5, ground_sigma=0.02)
+    np.testing.assert_array_equal(floor.positions, same.positions)
+    off = acinonyx.reconstruct(demo / "trial", cameras=["cam1"], max_iterations=5, ground_sigma="off")
+    assert "ground_stage" not in off.summary
+    with pytest.raises(acinonyx.AcinonyxError, match="ground_sigma"):
+        acinonyx.reconstruct(demo / "trial", cameras=["cam1"], ground_sigma="none")

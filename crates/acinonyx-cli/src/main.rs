@@ -206,11 +206,12 @@ struct RunArgs {
     /// without --prior, off with it (the prior already carries the heading; measured in BENCHMARKS.md).
     #[arg(long, value_enum, default_value_t = Switch::Auto)]
     mono_headings: Switch,
-    /// With one camera: the ground term — the lowest foot of each frame near the ground plane
-    /// (metadata.json's ground_plane_height, else 0), never below it: σ below and above the plane in m,
-    /// e.g. `0.03,0.15`. Default: off.
-    #[arg(long, value_name = "BELOW,ABOVE", value_parser = parse_sigma_pair)]
-    ground_sigma: Option<(f64, f64)>,
+    /// With one camera: the ground term on the ground plane (metadata.json's ground_plane_height,
+    /// else z = 0). `BELOW`: a floor — no foot below the plane (σ in m), free above it; `BELOW,ABOVE`:
+    /// also the lowest foot of each frame pulled onto the plane with σ ABOVE (e.g. `0.03,0.15`);
+    /// `off`: no ground term. Solved as a second stage, from the solution without it.
+    #[arg(long, value_name = "BELOW[,ABOVE]|off", default_value = "0.02")]
+    ground_sigma: acinonyx::GroundSigma,
     /// The track of SLEAP analysis files to read (0 = the first).
     #[arg(long)]
     track: Option<usize>,
@@ -355,7 +356,7 @@ impl RunArgs {
                 MonoDepth::Segments => acinonyx_fte::MonocularDepth::Segments,
             },
             mono_headings: self.mono_headings.into(),
-            ground: self.ground_sigma,
+            ground: self.ground_sigma.0,
             track: self.track,
             calibration_units: match self.calibration_units {
                 Units::Mm => acinonyx::CalibrationUnits::Mm,
@@ -498,18 +499,4 @@ pub fn progress(max: usize) -> ProgressBar {
             .progress_chars("=> "),
     );
     pb
-}
-
-/// `--ground-sigma BELOW,ABOVE`: two numbers separated by a comma.
-fn parse_sigma_pair(s: &str) -> Result<(f64, f64), String> {
-    let v: Vec<&str> = s.split(',').collect();
-    let [a, b] = v.as_slice() else {
-        return Err(format!("expected two numbers BELOW,ABOVE (m), got `{s}`"));
-    };
-    let num = |x: &str| {
-        x.trim()
-            .parse::<f64>()
-            .map_err(|_| format!("expected a number in m, got `{x}`"))
-    };
-    Ok((num(a)?, num(b)?))
 }

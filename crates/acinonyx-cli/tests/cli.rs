@@ -827,3 +827,63 @@ fn a_solve_stopped_at_its_cap_is_a_warning() {
     let e = run(&[]);
     assert!(!e.contains("warning:"), "{e}");
 }
+
+#[test]
+fn the_monocular_ground_floor_is_a_second_stage_and_can_be_turned_off() {
+    let d = scratch("ground-floor");
+    let trial = PathBuf::from(trial_dir());
+    let summary = |name: &str, extra: &[&str]| -> (serde_json::Value, String) {
+        let out = d.join(name);
+        let pos = reconstruct_ok(&trial, &out, extra);
+        let s = std::fs::read_to_string(out.join("summary.json")).unwrap();
+        (serde_json::from_str(&s).unwrap(), pos)
+    };
+    let mono = ["--cameras", "cam1"];
+    // Default: the floor, solved after the problem without it.
+    let (on, pos) = summary("on", &mono);
+    let g = &on["ground_stage"];
+    let first = g["first_stage_iterations"].as_u64().unwrap();
+    assert!(first >= 1, "{g}");
+    assert_eq!(
+        on["iterations"].as_u64().unwrap(),
+        first + g["iterations"].as_u64().unwrap(),
+        "the run's iterations are both stages'"
+    );
+    assert!(on["final_cost_per_term"]["ground"].as_f64().unwrap() >= 0.0);
+    // No paw ends up far below the plane (σ 2 cm below it).
+    let scene: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("on/scene.json")).unwrap()).unwrap();
+    let ground = scene["ground_z"].as_f64().unwrap();
+    let lowest = pos
+        .lines()
+        .skip(1)
+        .filter(|l| l.contains("paw"))
+        .map(|l| l.rsplit(',').next().unwrap().parse::<f64>().unwrap())
+        .fold(f64::INFINITY, f64::min);
+    assert!(
+        lowest > ground - 0.1,
+        "lowest paw {lowest} m, ground {ground} m"
+    );
+    // `off`: one stage, no ground term.
+    let (off, _) = summary("off", &["--cameras", "cam1", "--ground-sigma", "off"]);
+    assert!(off.get("ground_stage").is_none(), "{off}");
+    assert!(off["final_cost_per_term"].get("ground").is_none());
+    // Several cameras: no ground term.
+    let (multi, _) = summary("multi", &["--max-iterations", "5"]);
+    assert!(multi.get("ground_stage").is_none());
+    // A σ that is not one is an error naming the flag.
+    let bad = d.join("bad");
+    let o = acinonyx(&[
+        "reconstruct",
+        trial.to_str().unwrap(),
+        "--out",
+        bad.to_str().unwrap(),
+        "--cameras",
+        "cam1",
+        "--ground-sigma",
+        "0,0.1",
+    ]);
+    let e = text(&o).1;
+    assert!(!o.status.success() && !bad.exists(), "{e}");
+    assert!(e.contains("--ground-sigma") && e.contains("σ > 0"), "{e}");
+}

@@ -139,10 +139,10 @@ fn monocular_physics_on_the_dev_trials_obeys_newton_and_holds_its_regression_bou
         "mean: MPE {:.1} / MPJPE {:.1} / CVE {:.3}; paper physics-based {paper:?}",
         mean[0], mean[1], mean[2]
     );
-    // Regression bounds: the defaults' means (the paper's weights, solved to convergence: 141.7 / 70.4 /
-    // 0.428) plus about 5 %. Runs are bit-identical, so only a change of the code or its defaults can
-    // cross them. (The paper's means are printed above for comparison: BENCHMARKS.md.)
-    let bound = [149.0, 74.0, 0.45];
+    // Regression bounds: below the paper's physics-based means on MPE and CVE (the requirement), and the
+    // defaults' MPJPE (152.3 / 62.3 / 0.416 with the heading-frame prior) plus about 5 %. Runs are
+    // bit-identical, so only a change of the code or its defaults can cross them (BENCHMARKS.md).
+    let bound = [paper[0], 65.5, paper[2]];
     for (k, name) in ["MPE", "MPJPE", "CVE"].iter().enumerate() {
         if mean[k].is_nan() || mean[k] > bound[k] {
             failures.push(format!("mean {name} {} > bound {}", mean[k], bound[k]));

@@ -98,6 +98,12 @@ pub fn default_max_iterations(_n_cameras: usize, _seeded: bool) -> usize {
 /// trunk's horizontal velocity deviates from its heading by 5° (sd) at 6–13 m/s, i.e. about 0.5–1 m/s.
 pub const DEFAULT_SIDE_SLIP_SIGMA: f64 = 1.0;
 
+/// Default σ (m) of a foot below the ground plane in monocular reconstructions (the ground term as a
+/// floor: no σ above the plane). The markers are joint centres, so a foot's marker never lies more
+/// than a few centimetres below the ground; chosen on the generalisation benchmark and the dev
+/// trials (BENCHMARKS.md).
+pub const DEFAULT_GROUND_FLOOR_SIGMA: f64 = 0.02;
+
 /// Errors of the estimation layer.
 #[derive(Debug, thiserror::Error)]
 pub enum FteError {

@@ -40,8 +40,8 @@ pub use build::{build, build_with_encoders, EncoderBlocks, FteProblem};
 pub use evaluate::{acinoset_objective, reprojection_errors, stats, without_gross_outliers};
 pub use init::{initial_candidates, initialise};
 pub use input::{
-    default_max_iterations, FteError, Input, MonocularDepth, Options, DEFAULT_MAX_ITERATIONS,
-    DEFAULT_SIDE_SLIP_SIGMA,
+    default_max_iterations, FteError, Input, MonocularDepth, Options, DEFAULT_GROUND_FLOOR_SIGMA,
+    DEFAULT_MAX_ITERATIONS, DEFAULT_SIDE_SLIP_SIGMA,
 };
 pub use monocular::MAX_MONOCULAR_RANGE;
 pub use reconstruct::{reconstruct, Solution};

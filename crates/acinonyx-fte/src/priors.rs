@@ -174,34 +174,73 @@ impl CostFunction for ExactPosePriorBlock {
     }
 }
 
-/// Linear-regression motion prior for frame `k` (parameter blocks: frames `k−W, …, k−1, k`, 28
-/// coordinates each). Residual `√w·s_p/σ_p`, `s = x'_k − (Σ_lag W_lag x'_{k−W+lag} + b)`, where `x'` is
-/// the state in the model's frame ([`MotionFrame`]): the state itself (absolute; the block is then
-/// linear), or relative to frame `k−1`'s position and heading.
-pub struct MotionPriorBlock {
-    motion: Arc<MotionPrior>,
-    weight: f64,
-}
-
-impl MotionPriorBlock {
-    /// A block with weight `weight` (1 = the paper's).
-    pub fn new(motion: Arc<MotionPrior>, weight: f64) -> Self {
-        MotionPriorBlock { motion, weight }
-    }
-}
-
 fn state_of(p: &[f64]) -> acinonyx_prior::State {
     std::array::from_fn(|i| p[i])
 }
 
-impl CostFunction for MotionPriorBlock {
-    fn num_residuals(&self) -> usize {
-        N_COORDS
+/// Linear-regression motion prior for frame `k` (parameter blocks: frames `k−W, …, k−1, k`, 28
+/// coordinates each). Residual `√w·s_p/σ_p`, `s = x'_k − (Σ_lag W_lag x'_{k−W+lag} + b)`, where `x'` is
+/// the state in the model's frame ([`MotionFrame`]): the state itself (absolute; the block is then
+/// linear), or relative to frame `k−1`'s position and heading.
+///
+/// A block may hold a subset of the 28 residual rows ([`MotionPriorBlock::split`]): in the heading frame
+/// most rows are affine in the states, and a block of affine rows tells the solver so, which assembles
+/// its JᵀJ once per solve instead of at every iteration.
+#[derive(Clone)]
+pub struct MotionPriorBlock {
+    motion: Arc<MotionPrior>,
+    weight: f64,
+    /// The residual rows this block holds (coordinates of the predicted state), ascending.
+    rows: Vec<usize>,
+    /// Whether those rows are affine in the parameters.
+    linear: bool,
+}
+
+impl MotionPriorBlock {
+    /// A block of all 28 rows with weight `weight` (1 = the paper's).
+    pub fn new(motion: Arc<MotionPrior>, weight: f64) -> Self {
+        let linear = motion.frame() == MotionFrame::Absolute;
+        MotionPriorBlock {
+            motion,
+            weight,
+            rows: (0..N_COORDS).collect(),
+            linear,
+        }
     }
-    fn is_linear(&self) -> bool {
-        self.motion.frame() == MotionFrame::Absolute
+
+    /// Whether residual row `p` is affine in the states. Every row is in the absolute frame. In the
+    /// heading frame the offsets in x and y are turned by the reference frame's heading: the rows of
+    /// the target's x and y are not affine, nor is any row whose regression reads a past frame's x or y
+    /// offset. The others (height and heading as differences, roll, pitch and joint angles as they are)
+    /// are.
+    pub fn row_is_affine(motion: &MotionPrior, p: usize) -> bool {
+        motion.frame() == MotionFrame::Absolute
+            || (p != BASE_X
+                && p != BASE_Y
+                && (0..motion.window()).all(|lag| {
+                    motion.coef_at(p, lag, BASE_X) == 0.0 && motion.coef_at(p, lag, BASE_Y) == 0.0
+                }))
     }
-    fn evaluate(&self, params: &[&[f64]], r: &mut [f64], jac: Option<&mut [Vec<f64>]>) -> bool {
+
+    /// The same term as [`MotionPriorBlock::new`]'s, as one block of the affine rows and one of the
+    /// others (either omitted when empty).
+    pub fn split(motion: Arc<MotionPrior>, weight: f64) -> Vec<Self> {
+        let (affine, other): (Vec<usize>, Vec<usize>) =
+            (0..N_COORDS).partition(|&p| Self::row_is_affine(&motion, p));
+        [(affine, true), (other, false)]
+            .into_iter()
+            .filter(|(rows, _)| !rows.is_empty())
+            .map(|(rows, linear)| MotionPriorBlock {
+                motion: motion.clone(),
+                weight,
+                rows,
+                linear,
+            })
+            .collect()
+    }
+
+    /// All 28 residuals (and their Jacobians, `N_COORDS × N_COORDS` per parameter block).
+    fn evaluate_all(&self, params: &[&[f64]], r: &mut [f64], jac: Option<&mut [Vec<f64>]>) {
         let m = &self.motion;
         let win = m.window();
         let n_in = N_COORDS * win;
@@ -271,6 +310,38 @@ impl CostFunction for MotionPriorBlock {
                         }
                     }
                 }
+            }
+        }
+    }
+}
+
+impl CostFunction for MotionPriorBlock {
+    fn num_residuals(&self) -> usize {
+        self.rows.len()
+    }
+    fn is_linear(&self) -> bool {
+        self.linear
+    }
+    fn evaluate(&self, params: &[&[f64]], r: &mut [f64], jac: Option<&mut [Vec<f64>]>) -> bool {
+        if self.rows.len() == N_COORDS {
+            self.evaluate_all(params, r, jac);
+        } else {
+            let mut all_r = [0.0; N_COORDS];
+            match jac {
+                None => self.evaluate_all(params, &mut all_r, None),
+                Some(jac) => {
+                    let mut all_j = vec![vec![0.0; N_COORDS * N_COORDS]; jac.len()];
+                    self.evaluate_all(params, &mut all_r, Some(&mut all_j));
+                    for (jb, full) in jac.iter_mut().zip(&all_j) {
+                        for (k, &p) in self.rows.iter().enumerate() {
+                            jb[k * N_COORDS..(k + 1) * N_COORDS]
+                                .copy_from_slice(&full[p * N_COORDS..(p + 1) * N_COORDS]);
+                        }
+                    }
+                }
+            }
+            for (k, &p) in self.rows.iter().enumerate() {
+                r[k] = all_r[p];
             }
         }
         r.iter().all(|v| v.is_finite())
@@ -393,13 +464,17 @@ pub fn add_priors(
     if terms.motion {
         let motion = Arc::new(prior.motion.clone());
         let win = motion.window();
+        // The rows' partition is the model's, the same for every frame.
+        let parts = MotionPriorBlock::split(motion, terms.motion_weight);
         for k in win..fp.blocks.len() {
-            fp.problem.add_residual_block(
-                "motion_prior",
-                Box::new(MotionPriorBlock::new(motion.clone(), terms.motion_weight)),
-                None,
-                &fp.blocks[k - win..=k],
-            );
+            for block in &parts {
+                fp.problem.add_residual_block(
+                    "motion_prior",
+                    Box::new(block.clone()),
+                    None,
+                    &fp.blocks[k - win..=k],
+                );
+            }
         }
     }
     Ok(())
@@ -630,6 +705,76 @@ mod tests {
         for i in 0..N_COORDS {
             assert!((r[i] - r2[i]).abs() < 1e-9, "{i}: {} vs {}", r[i], r2[i]);
         }
+    }
+
+    #[test]
+    fn split_motion_blocks_are_the_whole_block_and_the_affine_one_is_affine() {
+        let mut rng = Lcg(9);
+        let win = 3;
+        let n_in = N_COORDS * win;
+        // A heading-frame model whose rows 6.. read no past x or y offset (as the Lasso fits do):
+        // those rows and the height and heading rows are affine, x, y and rows 3..6 are not.
+        let dense = motion(&mut rng, win);
+        let mut coef = dense.coef().to_vec();
+        for p in 6..N_COORDS {
+            for lag in 0..win {
+                coef[p * n_in + lag * N_COORDS + BASE_X] = 0.0;
+                coef[p * n_in + lag * N_COORDS + BASE_Y] = 0.0;
+            }
+        }
+        coef[2 * n_in + BASE_X] = 0.0;
+        coef[2 * n_in + BASE_Y] = 0.0;
+        coef[2 * n_in + N_COORDS + BASE_X] = 0.0;
+        coef[2 * n_in + N_COORDS + BASE_Y] = 0.0;
+        coef[2 * n_in + 2 * N_COORDS + BASE_X] = 0.0;
+        coef[2 * n_in + 2 * N_COORDS + BASE_Y] = 0.0;
+        let m = Arc::new(
+            MotionPrior::from_parts(win, coef, *dense.intercept(), *dense.sigma())
+                .unwrap()
+                .with_frame(MotionFrame::Heading),
+        );
+        let whole = MotionPriorBlock::new(m.clone(), 2.0);
+        let parts = MotionPriorBlock::split(m.clone(), 2.0);
+        assert_eq!(parts.len(), 2);
+        let affine: Vec<usize> = std::iter::once(2).chain(6..N_COORDS).collect();
+        assert_eq!(parts[0].rows, affine);
+        assert_eq!(parts[1].rows, vec![0, 1, 3, 4, 5]);
+        assert!(parts[0].is_linear() && !parts[1].is_linear() && !whole.is_linear());
+        let eval = |b: &MotionPriorBlock, xs: &[Vec<f64>]| {
+            let p: Vec<&[f64]> = xs.iter().map(|v| v.as_slice()).collect();
+            let mut r = vec![0.0; b.num_residuals()];
+            let mut j = vec![vec![0.0; b.num_residuals() * N_COORDS]; win + 1];
+            assert!(b.evaluate(&p, &mut r, Some(&mut j)));
+            (r, j)
+        };
+        let xs: Vec<Vec<f64>> = (0..=win).map(|_| state(&mut rng)).collect();
+        let ys: Vec<Vec<f64>> = (0..=win).map(|_| state(&mut rng)).collect();
+        let (rw, jw) = eval(&whole, &xs);
+        for part in &parts {
+            let p: Vec<&[f64]> = xs.iter().map(|v| v.as_slice()).collect();
+            assert!(check_jacobians(part, &p, 1e-6) < 1e-7);
+            let (r, j) = eval(part, &xs);
+            for (k, &row) in part.rows.iter().enumerate() {
+                assert_eq!(r[k], rw[row]);
+                for b in 0..=win {
+                    assert_eq!(
+                        j[b][k * N_COORDS..(k + 1) * N_COORDS],
+                        jw[b][row * N_COORDS..(row + 1) * N_COORDS]
+                    );
+                }
+            }
+        }
+        // The affine rows' Jacobian is the same anywhere; the others' is not.
+        let (_, ja) = eval(&parts[0], &xs);
+        let (_, jb) = eval(&parts[0], &ys);
+        assert_eq!(ja, jb);
+        let (_, na) = eval(&parts[1], &xs);
+        let (_, nb) = eval(&parts[1], &ys);
+        assert_ne!(na, nb);
+        // The absolute frame: one block of every row, affine.
+        let abs = MotionPriorBlock::split(Arc::new(dense), 1.0);
+        assert_eq!(abs.len(), 1);
+        assert!(abs[0].is_linear() && abs[0].rows.len() == N_COORDS);
     }
 
     /// The motion term's past frames are decision variables: the checker must catch a Jacobian that

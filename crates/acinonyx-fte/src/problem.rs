@@ -395,7 +395,8 @@ impl CostFunction for RigidSideSlip {
 /// The ground plane seen by the lowest foot of one frame: with `h` the height above the ground plane of
 /// the lowest of the `feet` markers, residual `h/σ_below` when the foot is below the plane and
 /// `h/σ_above` when it is above. A foot never sinks into the ground (σ_below small), and in most frames
-/// of a run one foot stands on it (σ_above broad: the flight phases lift every foot). Parameter block:
+/// of a run one foot stands on it (σ_above broad: the flight phases lift every foot). With σ_above
+/// infinite the term is a floor: zero wherever the lowest foot is above the plane. Parameter block:
 /// the frame's coordinates.
 ///
 /// In a monocular reconstruction this is depth evidence wherever the camera sees the ground at an
@@ -435,6 +436,13 @@ impl CostFunction for GroundContact {
             return true;
         };
         let h = pos[low][2] - self.ground_z;
+        if h >= 0.0 && self.sigma_above == f64::INFINITY {
+            r[0] = 0.0;
+            if let Some(j) = jac {
+                j[0][..p].fill(0.0);
+            }
+            return true;
+        }
         let s = if h < 0.0 {
             self.sigma_below
         } else {

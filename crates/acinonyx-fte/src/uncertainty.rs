@@ -162,6 +162,12 @@ pub fn marker_uncertainty(
         term_scale: vec![
             ("measurement".into(), 1.0 / (w0 * s * s)),
             ("pose_prior".into(), 2.0),
+            // The ground floor is an inequality: where it is active it cuts the distribution off
+            // below the plane rather than narrowing it, and its σ (0.02 m) would claim a certainty
+            // of centimetres about the depth of every frame with a foot at the plane. The covariance
+            // is the problem's without it (measured on the synthetic gallops of the synth tests:
+            // coverage 0.75 with it, see BENCHMARKS.md).
+            ("ground".into(), 0.0),
         ],
         ..Default::default()
     };

@@ -454,6 +454,7 @@ fn ground_contact_below_and_above_the_plane() {
         .map(|m| sk.marker_index(m).unwrap())
         .collect();
     let mut rng = StdRng::seed_from_u64(31);
+    let mut seen = [false; 2];
     for (trial, ground_z) in [-0.6, -0.3, 0.0, 0.3, 0.6].into_iter().enumerate() {
         let q = random_pose(&sk, &mut rng, 0.4);
         let cost = GroundContact {
@@ -473,7 +474,27 @@ fn ground_contact_below_and_above_the_plane() {
         assert!((r[0] - (low - ground_z) / s).abs() < 1e-12, "trial {trial}");
         let err = check_jacobians(&cost, &[&q], STEP);
         assert!(err < TOL, "trial {trial}: relative error {err:e}");
+        // As a floor (no σ above): the same below the plane, zero with a zero Jacobian above it.
+        let floor = GroundContact {
+            sigma_above: f64::INFINITY,
+            ..cost
+        };
+        let mut jac = vec![vec![f64::NAN; sk.n_coords()]];
+        assert!(floor.evaluate(&[&q], &mut r, Some(&mut jac)));
+        seen[usize::from(low < ground_z)] = true;
+        if low < ground_z {
+            assert!(
+                (r[0] - (low - ground_z) / 0.03).abs() < 1e-12,
+                "trial {trial}"
+            );
+            let err = check_jacobians(&floor, &[&q], STEP);
+            assert!(err < TOL, "trial {trial}: floor, relative error {err:e}");
+        } else {
+            assert_eq!(r[0], 0.0, "trial {trial}");
+            assert!(jac[0].iter().all(|v| *v == 0.0), "trial {trial}");
+        }
     }
+    assert_eq!(seen, [true, true], "feet above and below the plane");
 }
 
 /// `--refine-encoder`'s blocks: the reprojections of a frame with two cameras on motors (lever arm and

@@ -37,7 +37,7 @@ pub struct PriorTrainArgs {
     /// and heading, so the model does not depend on where the training animals ran or which way —
     /// or `absolute`, the paper's world coordinates (which carry the training trials' positions and
     /// directions into every reconstruction).
-    #[arg(long, value_enum, default_value_t = MotionFrame::Absolute)]
+    #[arg(long, value_enum, default_value_t = MotionFrame::Heading)]
     pub motion_frame: MotionFrame,
     /// Random seed (k-means++ initialisation).
     #[arg(long, default_value_t = 42)]

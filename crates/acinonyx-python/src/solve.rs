@@ -105,10 +105,21 @@ pub fn options_from_dict(d: &Bound<'_, PyDict>) -> PyResult<ReconstructOptions> 
             }
             "mono_headings" => o.mono_headings = Some(get!(bool, "True or False")),
             "ground_sigma" => {
-                o.ground = Some(get!(
-                    (f64, f64),
-                    "two σ (m): below and above the ground plane"
-                ))
+                o.ground = if let Ok(s) = v.extract::<String>() {
+                    if s != "off" {
+                        return Err(bad(format!(
+                            "ground_sigma: unknown value `{s}` (expected \"off\", a σ below the ground plane in m, or two σ's below and above it)"
+                        )));
+                    }
+                    None
+                } else if let Ok(below) = v.extract::<f64>() {
+                    Some((below, f64::INFINITY))
+                } else {
+                    Some(get!(
+                        (f64, f64),
+                        "\"off\", a σ (m) below the ground plane, or two: below and above it"
+                    ))
+                }
             }
             "track" => o.track = Some(get!(usize, "a SLEAP track index ≥ 0")),
             "calibration_units" => {

@@ -62,6 +62,12 @@ pub struct BenchOptions {
     pub ground: Option<f64>,
     /// `--mono-headings` of the monocular runs (`None`: the reconstruction's default).
     pub mono_headings: Option<bool>,
+    /// The monocular configurations to run (`None`: all of [`configs`]).
+    pub configs: Option<Vec<String>>,
+    /// Extra `prior train` arguments for the held-out priors.
+    pub prior_args: Vec<String>,
+    /// The ground term of the monocular runs (`reconstruct --ground-sigma`; `None`: off).
+    pub ground_sigma: Option<(f64, f64)>,
 }
 
 /// The default geometries: each direction at three (distance, height) pairs spanning 4–15 m and
@@ -127,9 +133,10 @@ struct PriorCli {
     args: acinonyx_prior::PriorTrainArgs,
 }
 
-/// Trains the prior without segment `k` with `prior train`'s defaults and writes it to `out`.
-pub fn train_without(data: &Path, k: &str, out: &Path) -> Result<()> {
-    let cli = PriorCli::try_parse_from([
+/// Trains the prior without segment `k` with `prior train`'s defaults, changed by `extra` (more
+/// `prior train` arguments), and writes it to `out`.
+pub fn train_without(data: &Path, k: &str, out: &Path, extra: &[String]) -> Result<()> {
+    let mut args: Vec<String> = [
         "prior",
         "--data",
         &data.display().to_string(),
@@ -137,7 +144,12 @@ pub fn train_without(data: &Path, k: &str, out: &Path) -> Result<()> {
         &out.display().to_string(),
         "--exclude-segment",
         k,
-    ])?;
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    args.extend(extra.iter().cloned());
+    let cli = PriorCli::try_parse_from(&args).context("--prior-args")?;
     let (prior, _) = acinonyx_prior::train_from_args(&cli.args)?;
     if let Some(p) = out.parent() {
         std::fs::create_dir_all(p).with_context(|| format!("{}: cannot create", p.display()))?;
@@ -171,11 +183,13 @@ fn run_one(
     prior: Option<&Path>,
     max_iterations: Option<usize>,
     mono_headings: Option<bool>,
+    ground: Option<(f64, f64)>,
 ) -> Result<(acinonyx::Reconstruction, f64)> {
     let opts = acinonyx::ReconstructOptions {
         prior: prior.map(Path::to_path_buf),
         max_iterations,
         mono_headings,
+        ground,
         ..Default::default()
     };
     let t0 = Instant::now();
@@ -336,6 +350,17 @@ pub fn run_benchmark(o: &BenchOptions) -> Result<Vec<RunResult>> {
         .append(true)
         .open(&jsonl)
         .with_context(|| format!("{}: cannot open", jsonl.display()))?;
+    let mono_configs: Vec<(&'static str, bool, Option<usize>)> = configs(o.converged_iterations)
+        .into_iter()
+        .filter(|c| {
+            o.configs
+                .as_ref()
+                .is_none_or(|w| w.iter().any(|n| n == c.0))
+        })
+        .collect();
+    if mono_configs.is_empty() {
+        bail!("no monocular configuration to run");
+    }
     let skeleton = acinonyx_model::skeleton_named("cheetah-24", Some(&o.animal))?;
     let started = Instant::now();
     for k in &segments {
@@ -344,13 +369,13 @@ pub fn run_benchmark(o: &BenchOptions) -> Result<Vec<RunResult>> {
         let si = all.iter().position(|s| s == k).expect("checked above");
         let prior_path = o.out.join("priors").join(format!("without-{k}.json"));
         let needs_prior = o.geometries.iter().any(|g| {
-            configs(o.converged_iterations)
+            mono_configs
                 .iter()
                 .any(|c| c.1 && !done.contains(&(k.clone(), g.label(), c.0.to_string())))
         });
         if needs_prior && !(o.resume && prior_path.is_file()) {
             let t = Instant::now();
-            train_without(&o.data, k, &prior_path)?;
+            train_without(&o.data, k, &prior_path, &o.prior_args)?;
             eprintln!(
                 "segment {k}: prior trained on the others in {:.1} s",
                 t.elapsed().as_secs_f64()
@@ -397,7 +422,7 @@ pub fn run_benchmark(o: &BenchOptions) -> Result<Vec<RunResult>> {
             let confs: Vec<(&str, bool, Option<usize>)> = if *multi {
                 vec![("multiview", false, None)]
             } else {
-                configs(o.converged_iterations)
+                mono_configs.clone()
             };
             if confs
                 .iter()
@@ -461,6 +486,7 @@ pub fn run_benchmark(o: &BenchOptions) -> Result<Vec<RunResult>> {
                     with_prior.then_some(prior_path.as_path()),
                     iters,
                     o.mono_headings,
+                    if *multi { None } else { o.ground_sigma },
                 );
                 let key = RunKey {
                     segment: k,

@@ -36,7 +36,7 @@ pub enum SynthSubcommand {
     /// Fit the noise model to trials' 2-D points against their ground truth's reprojections.
     FitNoise(FitNoiseArgs),
     /// Leave-one-segment-out generalisation study over a pose dataset's segments.
-    Benchmark(BenchArgs),
+    Benchmark(Box<BenchArgs>),
 }
 
 /// Arguments of `acinonyx synth`.
@@ -160,6 +160,18 @@ pub struct BenchArgs {
     /// off with it), `on` or `off`.
     #[arg(long, default_value = "auto", value_parser = ["auto", "on", "off"])]
     pub mono_headings: String,
+    /// Configurations of the monocular runs to make, comma-separated (default all four: `prior`,
+    /// `prior-converged`, `no-prior`, `no-prior-converged`).
+    #[arg(long, value_delimiter = ',', value_parser = ["prior", "prior-converged", "no-prior", "no-prior-converged"])]
+    pub configs: Option<Vec<String>>,
+    /// Extra `prior train` options for the held-out priors, as one string (e.g. `--motion-frame
+    /// heading`); the priors are cached in OUT/priors, so use a fresh OUT when changing them.
+    #[arg(long, allow_hyphen_values = true)]
+    pub prior_args: Option<String>,
+    /// `reconstruct --ground-sigma` of the monocular runs: `off`, `BELOW` or `BELOW,ABOVE` (default:
+    /// reconstruct's).
+    #[arg(long, value_name = "BELOW[,ABOVE]|off")]
+    pub ground_sigma: Option<acinonyx::GroundSigma>,
     /// Output folder (trials, runs, priors, results.jsonl, table.md).
     #[arg(long)]
     pub out: PathBuf,
@@ -208,6 +220,15 @@ pub fn run(c: &SynthCommand) -> Result<()> {
                     "off" => Some(false),
                     _ => None,
                 },
+                configs: a.configs.clone(),
+                prior_args: a
+                    .prior_args
+                    .as_deref()
+                    .map(|s| s.split_whitespace().map(String::from).collect())
+                    .unwrap_or_default(),
+                ground_sigma: a
+                    .ground_sigma
+                    .map_or(acinonyx::ReconstructOptions::default().ground, |g| g.0),
             };
             run_benchmark(&o).map(|_| ())
         }

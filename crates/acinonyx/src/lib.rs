@@ -45,7 +45,7 @@ pub use acinonyx_fte::MonocularDepth;
 pub use acinonyx_io::CalibrationUnits;
 pub use arrays::{trial_from_arrays, ArrayCamera, ArrayPose, ArrayTrial, DistortionModel};
 pub use batch::{run_batch, BatchEvent, BatchOptions, BatchSummary, Shard, Status, TrialRow};
-pub use options::{Method, ReconstructOptions};
+pub use options::{parse_ground_sigma, GroundSigma, Method, ReconstructOptions};
 pub use run::{reconstruct, Progress, Reconstruction};
 pub use trial::{load_skeleton, load_trial, prepare_trial, LoadedTrial};
 

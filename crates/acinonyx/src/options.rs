@@ -69,7 +69,9 @@ pub struct ReconstructOptions {
     /// headings around the line of sight) and continue from the lowest objective. `None` (the default): on without a prior, off
     /// with one (BENCHMARKS.md, "Monocular heading starts").
     pub mono_headings: Option<bool>,
-    /// With one camera: the ground term's σ below and above the ground plane (m); None = off.
+    /// With one camera: the ground term's σ below and above the ground plane (m; an infinite σ above
+    /// makes it a floor: feet never below the plane, free above it); None = off. Default: the floor,
+    /// σ [`acinonyx_fte::DEFAULT_GROUND_FLOOR_SIGMA`].
     pub ground: Option<(f64, f64)>,
     /// The track of SLEAP analysis files to read (0 = the first, the default).
     pub track: Option<usize>,
@@ -116,7 +118,7 @@ impl Default for ReconstructOptions {
             init_states: None,
             mono_depth: acinonyx_fte::MonocularDepth::default(),
             mono_headings: None,
-            ground: None,
+            ground: Some((acinonyx_fte::DEFAULT_GROUND_FLOOR_SIGMA, f64::INFINITY)),
             track: None,
             calibration_units: acinonyx_io::CalibrationUnits::Mm,
             contacts: None,
@@ -170,8 +172,8 @@ impl ReconstructOptions {
             );
         }
         if let Some((below, above)) = self.ground {
-            if !(below.is_finite() && below > 0.0 && above.is_finite() && above > 0.0) {
-                bail!("--ground-sigma: expected two σ > 0 (m, below and above the ground plane), got {below},{above}");
+            if !(below.is_finite() && below > 0.0 && above > 0.0 && !above.is_nan()) {
+                bail!("--ground-sigma: expected σ > 0 (m) below the ground plane and σ > 0 or none above it, got {below},{above}");
             }
         }
         if self.method == Method::Tri {
@@ -238,6 +240,40 @@ impl ReconstructOptions {
             bail!("--no-pose-prior and --no-motion-prior need --prior");
         }
         Ok(())
+    }
+}
+
+/// `--ground-sigma`'s value: the ground term's σ's below and above the plane (above: infinite for a
+/// floor), or none (`off`). Parsed by [`parse_ground_sigma`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GroundSigma(pub Option<(f64, f64)>);
+
+impl std::str::FromStr for GroundSigma {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        parse_ground_sigma(s).map(GroundSigma)
+    }
+}
+
+/// The ground term's σ's from `--ground-sigma`'s text: `off` (none), `BELOW` (a floor: σ below the
+/// plane, none above) or `BELOW,ABOVE`, σ's in m.
+pub fn parse_ground_sigma(s: &str) -> Result<Option<(f64, f64)>, String> {
+    if s.trim() == "off" {
+        return Ok(None);
+    }
+    let num = |x: &str| {
+        x.trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite() && *v > 0.0)
+            .ok_or_else(|| format!("expected a σ > 0 in m, got `{x}`"))
+    };
+    match s.split(',').collect::<Vec<_>>().as_slice() {
+        [a] => Ok(Some((num(a)?, f64::INFINITY))),
+        [a, b] => Ok(Some((num(a)?, num(b)?))),
+        _ => Err(format!(
+            "expected BELOW, BELOW,ABOVE (σ's in m) or `off`, got `{s}`"
+        )),
     }
 }
 
@@ -309,5 +345,15 @@ mod tests {
             },
             "--stance-band must be a half-width",
         );
+    }
+
+    #[test]
+    fn ground_sigma_text_is_off_a_floor_or_a_pair() {
+        assert_eq!(parse_ground_sigma("off"), Ok(None));
+        assert_eq!(parse_ground_sigma("0.02"), Ok(Some((0.02, f64::INFINITY))));
+        assert_eq!(parse_ground_sigma("0.03,0.15"), Ok(Some((0.03, 0.15))));
+        for bad in ["", "0", "-1", "a", "0.1,0", "0.1,0.2,0.3", "inf", "nan"] {
+            assert!(parse_ground_sigma(bad).is_err(), "{bad}");
+        }
     }
 }

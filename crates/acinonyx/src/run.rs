@@ -130,7 +130,16 @@ pub fn reconstruct(
                 }
                 None => None,
             };
-            let (kin, s_kin, _) = fte(trial, opts, &options, seeded, progress)?;
+            // Without a known ground height the physics stage estimates it from the kinematic
+            // solution's feet; a floor at an assumed height would bias that estimate towards
+            // itself, so the kinematic stage then has none.
+            let ground_known =
+                opts.ground_height.is_none() && trial.trial.metadata.ground_plane_height.is_some();
+            let mut kin_options = options.clone();
+            if !ground_known {
+                kin_options.monocular_ground = None;
+            }
+            let (kin, s_kin, _) = fte(trial, opts, &kin_options, seeded, progress)?;
             let run = crate::physics::physics_stage(trial, opts, dy, schedule, &kin.1, progress)?;
             let pos: Vec<Vec<Option<[f64; 3]>>> = run
                 .q
@@ -356,6 +365,17 @@ fn fte(
     let input = &trial.input;
     let skeleton = &trial.skeleton;
     let refine = opts.refine_encoder.as_ref();
+    // The monocular ground term is a second stage: the problem is solved without it first, then with
+    // it from that solution. The start's depth can put the feet metres below the plane, and the term
+    // then drags the solve into another basin (on the generalisation benchmark's oblique trials the
+    // one-stage solve ended metres off where the staged one does not).
+    let staged_ground = input.cameras.len() == 1 && options.monocular_ground.is_some();
+    let first_stage = Options {
+        monocular_ground: None,
+        ..options.clone()
+    };
+    let full_options = options;
+    let options: &Options = if staged_ground { &first_stage } else { options };
     if refine.is_some() {
         if input.cameras.len() < 2 {
             bail!("--refine-encoder needs at least two cameras (one camera cannot tell a turn of the camera from a move of the subject)");
@@ -494,6 +514,37 @@ fn fte(
             .collect()
     };
     let mut q = block_values(&fp);
+    let mut ground_stage = None;
+    let options = full_options;
+    if staged_ground {
+        (fp, enc_blocks) = acinonyx_fte::build_with_encoders(input, options, &q, refine)?;
+        add_priors(&mut fp)?;
+        // The progress goes on from the first stage's iterations, with the second stage's budget.
+        let done = s.iterations;
+        let s2 = fp.problem.solve_with_callback(&options.solver, |it| {
+            progress(&Progress {
+                iteration: done + it.iteration + 1,
+                max_iterations: done + max,
+                cost: it.cost,
+            })
+        });
+        check_solved(&s2, "the ground stage")?;
+        ground_stage = Some(json!({
+            "first_stage_iterations": s.iterations,
+            "first_stage_stop_reason": s.termination,
+            "first_stage_final_cost": s.final_cost,
+            "iterations": s2.iterations,
+            "stop_reason": s2.termination,
+        }));
+        // The run's iterations are both stages'; it stopped at the cap if either stage did.
+        let first = std::mem::replace(&mut s, s2);
+        s.iterations += first.iterations;
+        s.accepted_steps += first.accepted_steps;
+        if first.termination == Termination::MaxIterations {
+            s.termination = Termination::MaxIterations;
+        }
+        q = block_values(&fp);
+    }
     let mut second_pass = None;
     let mut final_input = std::borrow::Cow::Borrowed(input);
     if let Some(px) = opts.outlier_px {
@@ -601,6 +652,9 @@ fn fte(
     });
     if let Some(h) = heading_race {
         sj["heading_race"] = h;
+    }
+    if let Some(g) = ground_stage {
+        sj["ground_stage"] = g;
     }
     if let (Some(r), Some(rf)) = (&refined, refine) {
         sj["encoder_refinement"] = encoder_summary(input, &trial.trial.cameras, &r.angles, rf);
