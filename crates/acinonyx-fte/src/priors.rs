@@ -190,20 +190,48 @@ fn state_of(p: &[f64]) -> acinonyx_prior::State {
 pub struct MotionPriorBlock {
     motion: Arc<MotionPrior>,
     weight: f64,
-    /// The residual rows this block holds (coordinates of the predicted state), ascending.
-    rows: Vec<usize>,
+    /// The residual rows this block holds (coordinates of the predicted state), ascending, each with
+    /// its regression's non-zero coefficients (a Lasso fit leaves most of them zero).
+    rows: Arc<[SparseRow]>,
     /// Whether those rows are affine in the parameters.
     linear: bool,
+}
+
+/// One output of the motion regression: coordinate `p` of the predicted state and the non-zero entries
+/// of its row of `W` as `(column, coefficient)`, in column order (so that the sum runs in the dense
+/// product's order: skipping the zero terms leaves every value as it was).
+#[derive(Debug)]
+struct SparseRow {
+    p: usize,
+    terms: Vec<(usize, f64)>,
+}
+
+impl SparseRow {
+    fn new(motion: &MotionPrior, p: usize) -> Self {
+        let n_in = N_COORDS * motion.window();
+        let terms = motion.coef()[p * n_in..(p + 1) * n_in]
+            .iter()
+            .enumerate()
+            .filter(|(_, w)| **w != 0.0)
+            .map(|(j, &w)| (j, w))
+            .collect();
+        SparseRow { p, terms }
+    }
 }
 
 impl MotionPriorBlock {
     /// A block of all 28 rows with weight `weight` (1 = the paper's).
     pub fn new(motion: Arc<MotionPrior>, weight: f64) -> Self {
         let linear = motion.frame() == MotionFrame::Absolute;
+        Self::of_rows(motion, weight, (0..N_COORDS).collect(), linear)
+    }
+
+    fn of_rows(motion: Arc<MotionPrior>, weight: f64, rows: Vec<usize>, linear: bool) -> Self {
+        let rows = rows.iter().map(|&p| SparseRow::new(&motion, p)).collect();
         MotionPriorBlock {
             motion,
             weight,
-            rows: (0..N_COORDS).collect(),
+            rows,
             linear,
         }
     }
@@ -230,17 +258,21 @@ impl MotionPriorBlock {
         [(affine, true), (other, false)]
             .into_iter()
             .filter(|(rows, _)| !rows.is_empty())
-            .map(|(rows, linear)| MotionPriorBlock {
-                motion: motion.clone(),
-                weight,
-                rows,
-                linear,
-            })
+            .map(|(rows, linear)| Self::of_rows(motion.clone(), weight, rows, linear))
             .collect()
     }
+}
 
-    /// All 28 residuals (and their Jacobians, `N_COORDS × N_COORDS` per parameter block).
-    fn evaluate_all(&self, params: &[&[f64]], r: &mut [f64], jac: Option<&mut [Vec<f64>]>) {
+impl CostFunction for MotionPriorBlock {
+    fn num_residuals(&self) -> usize {
+        self.rows.len()
+    }
+    fn is_linear(&self) -> bool {
+        self.linear
+    }
+    /// The block's rows only: row `k` of the residual and of every Jacobian is predicted coordinate
+    /// `rows[k].p`, computed as it would be among all 28.
+    fn evaluate(&self, params: &[&[f64]], r: &mut [f64], jac: Option<&mut [Vec<f64>]>) -> bool {
         let m = &self.motion;
         let win = m.window();
         let n_in = N_COORDS * win;
@@ -260,13 +292,16 @@ impl MotionPriorBlock {
                 }
             })
             .collect();
-        let pred = m.regress(&states[..win]);
-        for p in 0..N_COORDS {
-            r[p] = sw * (states[win][p] - pred[p]) / m.sigma()[p];
+        let inputs = states[..win].as_flattened();
+        let f = |p: usize| sw / m.sigma()[p];
+        for (k, row) in self.rows.iter().enumerate() {
+            let p = row.p;
+            let pred =
+                m.intercept()[p] + row.terms.iter().map(|&(j, w)| inputs[j] * w).sum::<f64>();
+            r[k] = sw * (states[win][p] - pred) / m.sigma()[p];
         }
         if let Some(jac) = jac {
             // ∂r_p/∂x'_lag[i] = f_p·(δ_{lag,win} δ_{pi} − W_p[lag][i]); then through the frame's map.
-            let f = |p: usize| sw / m.sigma()[p];
             let dr_dstate = |p: usize, lag: usize, i: usize| -> f64 {
                 if lag == win {
                     if p == i {
@@ -279,9 +314,9 @@ impl MotionPriorBlock {
                 }
             };
             for (lag, jb) in jac.iter_mut().enumerate() {
-                for p in 0..N_COORDS {
+                for (k, row) in self.rows.iter().enumerate() {
                     for i in 0..N_COORDS {
-                        jb[p * N_COORDS + i] = dr_dstate(p, lag, i);
+                        jb[k * N_COORDS + i] = dr_dstate(row.p, lag, i);
                     }
                 }
             }
@@ -293,55 +328,23 @@ impl MotionPriorBlock {
                     .map(|lag| relative_to_jacobian(&state_of(params[lag]), &reference))
                     .collect();
                 for (lag, (ds, _)) in parts.iter().enumerate() {
-                    for p in 0..N_COORDS {
-                        let row = &mut jac[lag][p * N_COORDS..(p + 1) * N_COORDS];
-                        row[BASE_X] = 0.0;
-                        row[BASE_Y] = 0.0;
+                    for (k, row) in self.rows.iter().enumerate() {
+                        let jrow = &mut jac[lag][k * N_COORDS..(k + 1) * N_COORDS];
+                        jrow[BASE_X] = 0.0;
+                        jrow[BASE_Y] = 0.0;
                         for &(o, c, v) in ds {
-                            row[c] += dr_dstate(p, lag, o) * v;
+                            jrow[c] += dr_dstate(row.p, lag, o) * v;
                         }
                     }
                 }
                 for (lag, (_, dref)) in parts.iter().enumerate() {
-                    for p in 0..N_COORDS {
-                        let row = &mut jac[win - 1][p * N_COORDS..(p + 1) * N_COORDS];
+                    for (k, row) in self.rows.iter().enumerate() {
+                        let jrow = &mut jac[win - 1][k * N_COORDS..(k + 1) * N_COORDS];
                         for &(o, c, v) in dref {
-                            row[c] += dr_dstate(p, lag, o) * v;
+                            jrow[c] += dr_dstate(row.p, lag, o) * v;
                         }
                     }
                 }
-            }
-        }
-    }
-}
-
-impl CostFunction for MotionPriorBlock {
-    fn num_residuals(&self) -> usize {
-        self.rows.len()
-    }
-    fn is_linear(&self) -> bool {
-        self.linear
-    }
-    fn evaluate(&self, params: &[&[f64]], r: &mut [f64], jac: Option<&mut [Vec<f64>]>) -> bool {
-        if self.rows.len() == N_COORDS {
-            self.evaluate_all(params, r, jac);
-        } else {
-            let mut all_r = [0.0; N_COORDS];
-            match jac {
-                None => self.evaluate_all(params, &mut all_r, None),
-                Some(jac) => {
-                    let mut all_j = vec![vec![0.0; N_COORDS * N_COORDS]; jac.len()];
-                    self.evaluate_all(params, &mut all_r, Some(&mut all_j));
-                    for (jb, full) in jac.iter_mut().zip(&all_j) {
-                        for (k, &p) in self.rows.iter().enumerate() {
-                            jb[k * N_COORDS..(k + 1) * N_COORDS]
-                                .copy_from_slice(&full[p * N_COORDS..(p + 1) * N_COORDS]);
-                        }
-                    }
-                }
-            }
-            for (k, &p) in self.rows.iter().enumerate() {
-                r[k] = all_r[p];
             }
         }
         r.iter().all(|v| v.is_finite())
@@ -737,8 +740,9 @@ mod tests {
         let parts = MotionPriorBlock::split(m.clone(), 2.0);
         assert_eq!(parts.len(), 2);
         let affine: Vec<usize> = std::iter::once(2).chain(6..N_COORDS).collect();
-        assert_eq!(parts[0].rows, affine);
-        assert_eq!(parts[1].rows, vec![0, 1, 3, 4, 5]);
+        let rows_of = |b: &MotionPriorBlock| b.rows.iter().map(|r| r.p).collect::<Vec<_>>();
+        assert_eq!(rows_of(&parts[0]), affine);
+        assert_eq!(rows_of(&parts[1]), vec![0, 1, 3, 4, 5]);
         assert!(parts[0].is_linear() && !parts[1].is_linear() && !whole.is_linear());
         let eval = |b: &MotionPriorBlock, xs: &[Vec<f64>]| {
             let p: Vec<&[f64]> = xs.iter().map(|v| v.as_slice()).collect();
@@ -750,11 +754,21 @@ mod tests {
         let xs: Vec<Vec<f64>> = (0..=win).map(|_| state(&mut rng)).collect();
         let ys: Vec<Vec<f64>> = (0..=win).map(|_| state(&mut rng)).collect();
         let (rw, jw) = eval(&whole, &xs);
+        // The block's sparse sums are the dense regression's, bit for bit.
+        let reference = state_of(&xs[win - 1]);
+        let rel: Vec<_> = xs
+            .iter()
+            .map(|x| relative_to(&state_of(x), &reference))
+            .collect();
+        let pred = m.regress(&rel[..win]);
+        for p in 0..N_COORDS {
+            assert_eq!(rw[p], 2f64.sqrt() * (rel[win][p] - pred[p]) / m.sigma()[p]);
+        }
         for part in &parts {
             let p: Vec<&[f64]> = xs.iter().map(|v| v.as_slice()).collect();
             assert!(check_jacobians(part, &p, 1e-6) < 1e-7);
             let (r, j) = eval(part, &xs);
-            for (k, &row) in part.rows.iter().enumerate() {
+            for (k, row) in rows_of(part).into_iter().enumerate() {
                 assert_eq!(r[k], rw[row]);
                 for b in 0..=win {
                     assert_eq!(
@@ -774,7 +788,7 @@ mod tests {
         // The absolute frame: one block of every row, affine.
         let abs = MotionPriorBlock::split(Arc::new(dense), 1.0);
         assert_eq!(abs.len(), 1);
-        assert!(abs[0].is_linear() && abs[0].rows.len() == N_COORDS);
+        assert!(abs[0].is_linear() && rows_of(&abs[0]) == (0..N_COORDS).collect::<Vec<_>>());
     }
 
     /// The motion term's past frames are decision variables: the checker must catch a Jacobian that

@@ -370,12 +370,17 @@ fn fte(
     // then drags the solve into another basin (on the generalisation benchmark's oblique trials the
     // one-stage solve ended metres off where the staged one does not).
     let staged_ground = input.cameras.len() == 1 && options.monocular_ground.is_some();
-    let first_stage = Options {
-        monocular_ground: None,
-        ..options.clone()
-    };
+    let first_stage;
     let full_options = options;
-    let options: &Options = if staged_ground { &first_stage } else { options };
+    let options: &Options = if staged_ground {
+        first_stage = Options {
+            monocular_ground: None,
+            ..options.clone()
+        };
+        &first_stage
+    } else {
+        options
+    };
     if refine.is_some() {
         if input.cameras.len() < 2 {
             bail!("--refine-encoder needs at least two cameras (one camera cannot tell a turn of the camera from a move of the subject)");
