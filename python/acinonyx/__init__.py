@@ -131,7 +131,7 @@ def reconstruct(
         mono_headings: with one camera, solve a few iterations from every start of the
             initialisation (the image motion's path, its mirror image, the paths at the depths of
             eight headings around the line of sight) and go on from the lowest objective; ``None`` (default): on without a
-            prior, off with one.
+            prior, off with one unless that one start's solve stops at the iteration cap.
         ground_sigma: with one camera, the ground term on the ground plane: ``below`` (a floor: σ in m
             of a foot below the plane, free above it), ``(below, above)`` (also the lowest foot pulled
             onto the plane) or ``"off"``; ``None`` (default): the floor with σ 0.02 m.

@@ -203,7 +203,9 @@ struct RunArgs {
     /// initialisation — the path of the image motion's heading, its mirror image, and the paths at the
     /// depths the trunk's foreshortening gives for eight headings around the line of sight (towards,
     /// away, across, oblique) — and go on from the lowest objective. `auto`: on
-    /// without --prior, off with it (the prior already carries the heading; measured in BENCHMARKS.md).
+    /// without --prior; with it off (the prior already carries the heading; measured in BENCHMARKS.md)
+    /// unless the one start's solve stops at the iteration cap, when the race runs and the lower
+    /// objective is kept.
     #[arg(long, value_enum, default_value_t = Switch::Auto)]
     mono_headings: Switch,
     /// With one camera: the ground term on the ground plane (metadata.json's ground_plane_height,

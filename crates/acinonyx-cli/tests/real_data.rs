@@ -230,6 +230,52 @@ fn monocular_without_priors_beats_the_papers_default_method() {
     );
 }
 
+/// A held-out segment running towards a low camera (the pose dataset's segment 5 in full, towards at
+/// 5 m, the camera 0.5 m up, the prior trained on the other segments): from the initialisation's one
+/// start the solve with the prior creeps to the iteration cap with the body at about twice its depth
+/// (MPE ≈ 10 m). A solve that stops at the cap is not a solution: the heading race runs, and its start
+/// converges at the right depth.
+#[test]
+#[ignore = "real data: needs ../shared/data"]
+fn a_monocular_solve_stuck_at_the_cap_races_the_heading_starts() {
+    let out = std::env::temp_dir().join(format!("acinonyx-real-capped-{}", std::process::id()));
+    let dataset = data().join("priors/dataset_full_pose.csv");
+    let trial = data().join("testset/2019_03_07_phantom_run");
+    run(&[
+        "synth",
+        "benchmark",
+        "--data",
+        dataset.to_str().unwrap(),
+        "--trial",
+        trial.to_str().unwrap(),
+        "--segments",
+        "5",
+        "--geometries",
+        "towards:5:0.5",
+        "--configs",
+        "prior",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let s = summary(&out.join("runs/seg5/towards-5m-h0.5/prior"));
+    let race = &s["capped_start_race"];
+    // The cap (500) and the ground stage after it.
+    assert!(
+        race["own_start_iterations"].as_u64().unwrap() >= 500,
+        "{race}"
+    );
+    assert_eq!(race["kept"], "raced", "{race}");
+    assert!(
+        race["raced_final_cost"].as_f64().unwrap() < race["own_start_final_cost"].as_f64().unwrap()
+    );
+    assert_eq!(s["stop_reason"], "function_tolerance");
+    let results = std::fs::read_to_string(out.join("results.jsonl")).unwrap();
+    let r: serde_json::Value = serde_json::from_str(results.lines().next().unwrap()).unwrap();
+    let mpe = r["mpe_mm"].as_f64().unwrap();
+    assert!(mpe < 400.0, "MPE {mpe} mm");
+    std::fs::remove_dir_all(&out).ok();
+}
+
 #[test]
 #[ignore = "real data: needs ../shared/data"]
 fn monocular_with_a_trained_prior_beats_the_papers_data_driven_method() {

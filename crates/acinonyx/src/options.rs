@@ -67,7 +67,8 @@ pub struct ReconstructOptions {
     /// With one camera: solve the full problem for a few iterations from every start of the
     /// initialisation (the image motion's path, its mirror image, the paths at the depths of eight
     /// headings around the line of sight) and continue from the lowest objective. `None` (the default): on without a prior, off
-    /// with one (BENCHMARKS.md, "Monocular heading starts").
+    /// with one unless that one start's solve stops at the iteration cap (then the race runs too and the
+    /// lower objective is kept; BENCHMARKS.md, "Monocular heading starts").
     pub mono_headings: Option<bool>,
     /// With one camera: the ground term's σ below and above the ground plane (m; an infinite σ above
     /// makes it a floor: feet never below the plane, free above it); None = off. Default: the floor,

@@ -116,7 +116,7 @@ pub fn reconstruct(
             (tri, None, unc, s)
         }
         Method::Fte => {
-            let (q, s, r) = fte(trial, opts, &options, seeded, progress)?;
+            let (q, s, r) = fte_converged(trial, opts, &options, seeded, progress)?;
             refined = r;
             (q.0, Some(q.1), q.2, s)
         }
@@ -139,7 +139,7 @@ pub fn reconstruct(
             if !ground_known {
                 kin_options.monocular_ground = None;
             }
-            let (kin, s_kin, _) = fte(trial, opts, &kin_options, seeded, progress)?;
+            let (kin, s_kin, _) = fte_converged(trial, opts, &kin_options, seeded, progress)?;
             let run = crate::physics::physics_stage(trial, opts, dy, schedule, &kin.1, progress)?;
             let pos: Vec<Vec<Option<[f64; 3]>>> = run
                 .q
@@ -352,6 +352,47 @@ fn check_solved(s: &Summary, what: &str) -> Result<()> {
         Some(why) => bail!("{what} did not run: {why}; nothing written"),
         None => Ok(()),
     }
+}
+
+/// [`fte`], with one more try for a single camera whose heading race is off by default only (with a
+/// prior, `--mono-headings` not given): a solve that stops at the iteration cap has not converged from
+/// the initialisation's start, which can leave the body at twice its depth with every reprojection in
+/// the robust loss's flat tail. The heading race then runs as with `--mono-headings on`, and the lower
+/// objective is kept (summary.json's `capped_start_race` says which).
+fn fte_converged(
+    trial: &LoadedTrial,
+    opts: &ReconstructOptions,
+    options: &Options,
+    seeded: bool,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<FteResult> {
+    let first = fte(trial, opts, options, seeded, progress)?;
+    let capped = first.1["stop_reason"] == json!(Termination::MaxIterations);
+    if !capped
+        || opts.mono_headings.is_some()
+        || options.monocular_headings
+        || trial.input.cameras.len() != 1
+        || opts.init_states.is_some()
+    {
+        return Ok(first);
+    }
+    let raced_options = Options {
+        monocular_headings: true,
+        ..options.clone()
+    };
+    let second = fte(trial, opts, &raced_options, seeded, progress)?;
+    let cost = |r: &FteResult| r.1["final_cost"].as_f64().unwrap_or(f64::INFINITY);
+    let (own, raced) = (cost(&first), cost(&second));
+    let note = json!({
+        "why": "the initialisation's own start stopped at the iteration cap",
+        "own_start_final_cost": own,
+        "own_start_iterations": first.1["iterations"],
+        "raced_final_cost": raced,
+        "kept": if raced < own { "raced" } else { "own start" },
+    });
+    let mut kept = if raced < own { second } else { first };
+    kept.1["capped_start_race"] = note;
+    Ok(kept)
 }
 
 fn fte(
