@@ -244,10 +244,7 @@ pub fn run(a: &DemoArgs) -> Result<()> {
                 calibration_units: Units::Mm,
                 mono_depth: crate::MonoDepth::Trunk,
                 mono_headings: crate::Switch::Auto,
-                ground_sigma: acinonyx::GroundSigma(Some((
-                    acinonyx_fte::DEFAULT_GROUND_FLOOR_SIGMA,
-                    f64::INFINITY,
-                ))),
+                ground_sigma: acinonyx::GroundSigma::default(),
                 contacts: None,
                 ground_height: None,
                 physics_iterations: None,

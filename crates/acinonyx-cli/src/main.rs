@@ -212,7 +212,7 @@ struct RunArgs {
     /// else z = 0). `BELOW`: a floor — no foot below the plane (σ in m), free above it; `BELOW,ABOVE`:
     /// also the lowest foot of each frame pulled onto the plane with σ ABOVE (e.g. `0.03,0.15`);
     /// `off`: no ground term. Solved as a second stage, from the solution without it.
-    #[arg(long, value_name = "BELOW[,ABOVE]|off", default_value = "0.02")]
+    #[arg(long, value_name = "BELOW[,ABOVE]|off", default_value_t = acinonyx::GroundSigma::default())]
     ground_sigma: acinonyx::GroundSigma,
     /// The track of SLEAP analysis files to read (0 = the first).
     #[arg(long)]

@@ -436,13 +436,7 @@ impl CostFunction for GroundContact {
             return true;
         };
         let h = pos[low][2] - self.ground_z;
-        if h >= 0.0 && self.sigma_above == f64::INFINITY {
-            r[0] = 0.0;
-            if let Some(j) = jac {
-                j[0][..p].fill(0.0);
-            }
-            return true;
-        }
+        // σ_above = ∞ (a floor): h/σ and its derivatives are zero above the plane.
         let s = if h < 0.0 {
             self.sigma_below
         } else {

@@ -226,9 +226,7 @@ pub fn run(c: &SynthCommand) -> Result<()> {
                     .as_deref()
                     .map(|s| s.split_whitespace().map(String::from).collect())
                     .unwrap_or_default(),
-                ground_sigma: a
-                    .ground_sigma
-                    .map_or(acinonyx::ReconstructOptions::default().ground, |g| g.0),
+                ground_sigma: a.ground_sigma.unwrap_or_default().0,
             };
             run_benchmark(&o).map(|_| ())
         }

@@ -119,7 +119,7 @@ impl Default for ReconstructOptions {
             init_states: None,
             mono_depth: acinonyx_fte::MonocularDepth::default(),
             mono_headings: None,
-            ground: Some((acinonyx_fte::DEFAULT_GROUND_FLOOR_SIGMA, f64::INFINITY)),
+            ground: GroundSigma::default().0,
             track: None,
             calibration_units: acinonyx_io::CalibrationUnits::Mm,
             contacts: None,
@@ -173,7 +173,7 @@ impl ReconstructOptions {
             );
         }
         if let Some((below, above)) = self.ground {
-            if !(below.is_finite() && below > 0.0 && above > 0.0 && !above.is_nan()) {
+            if !(below.is_finite() && below > 0.0 && above > 0.0) {
                 bail!("--ground-sigma: expected σ > 0 (m) below the ground plane and σ > 0 or none above it, got {below},{above}");
             }
         }
@@ -248,6 +248,27 @@ impl ReconstructOptions {
 /// floor), or none (`off`). Parsed by [`parse_ground_sigma`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GroundSigma(pub Option<(f64, f64)>);
+
+impl Default for GroundSigma {
+    /// The floor with σ [`acinonyx_fte::DEFAULT_GROUND_FLOOR_SIGMA`] below the plane.
+    fn default() -> Self {
+        GroundSigma(Some((
+            acinonyx_fte::DEFAULT_GROUND_FLOOR_SIGMA,
+            f64::INFINITY,
+        )))
+    }
+}
+
+/// As `--ground-sigma` is written: `off`, `BELOW` (a floor) or `BELOW,ABOVE`.
+impl std::fmt::Display for GroundSigma {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.0 {
+            None => f.write_str("off"),
+            Some((below, above)) if above == f64::INFINITY => write!(f, "{below}"),
+            Some((below, above)) => write!(f, "{below},{above}"),
+        }
+    }
+}
 
 impl std::str::FromStr for GroundSigma {
     type Err = String;
@@ -353,6 +374,11 @@ mod tests {
         assert_eq!(parse_ground_sigma("off"), Ok(None));
         assert_eq!(parse_ground_sigma("0.02"), Ok(Some((0.02, f64::INFINITY))));
         assert_eq!(parse_ground_sigma("0.03,0.15"), Ok(Some((0.03, 0.15))));
+        for text in ["off", "0.02", "0.03,0.15"] {
+            let g: GroundSigma = text.parse().unwrap();
+            assert_eq!(g.to_string(), text);
+        }
+        assert_eq!(GroundSigma::default().to_string(), "0.02");
         for bad in ["", "0", "-1", "a", "0.1,0", "0.1,0.2,0.3", "inf", "nan"] {
             assert!(parse_ground_sigma(bad).is_err(), "{bad}");
         }
